@@ -1,0 +1,228 @@
+"""``python -m mtlx_core``: validate, format, info, eval and flatten MaterialX documents.
+
+Exit codes: 0 clean, 1 a document has errors (or a value can't be computed), 2 usage errors or unreadable files.
+Bad input never produces a traceback: every expected failure is an MtlxError printed as
+``FILE:LINE: error: MESSAGE (name_path)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import Issue, MtlxError, MtlxParseError, MtlxUsageError, Severity
+from .model import Document, Node, NodeGraph
+from .read import read_file
+from .write import to_string, write_bytes_atomic
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse exits with 2 on usage errors; keep that, say it plainly
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m mtlx_core", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--search-path", action="append", default=[], metavar="DIR",
+                       help="extra folder for XIncludes and node definitions (repeatable)")
+        p.add_argument("--strict", action="store_true",
+                       help="refuse not-quite-XML instead of reading it in recovery mode with a warning")
+
+    p = sub.add_parser("validate", help="check documents; one line per problem")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--no-info", action="store_true", help="hide info-level findings")
+    common(p)
+
+    p = sub.add_parser("format", help="lossless rewrite")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output file, or - for stdout")
+    p.add_argument("--canonical-values", action="store_true", help="re-spell numbers canonically")
+    common(p)
+
+    p = sub.add_parser("info", help="the nodegraph tree, node counts, depth and version")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    common(p)
+
+    p = sub.add_parser("eval", help="evaluate an output or node to a constant value")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("path", metavar="PATH", help="name path, e.g. parentNG/parentNGOutput")
+    p.add_argument("--at", metavar="U,V", help="evaluate at a surface point with texcoord (u, v)")
+    common(p)
+
+    p = sub.add_parser("flatten", help="write an equivalent document without nested nodegraphs")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output file, or - for stdout")
+    p.add_argument("--expand-definitions", action="store_true", help="also inline functional nodegraphs")
+    common(p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    handler = {"validate": _validate, "format": _format, "info": _info, "eval": _eval, "flatten": _flatten}
+    try:
+        return handler[args.command](args)
+    except MtlxUsageError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_USAGE
+    except MtlxError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_ERRORS
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+def _read(path: str, args: argparse.Namespace) -> Document:
+    """Read one file; an unreadable file (missing, a folder, no permission) is a usage-level failure."""
+    p = Path(path)
+    if not p.is_file():
+        raise MtlxUsageError("no such file" if not p.exists() else "not a regular file", path)
+    return read_file(p, search_paths=args.search_path, strict=args.strict)
+
+
+def _library(args: argparse.Namespace):
+    from .library import load_library
+
+    return load_library(args.search_path)
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from .validate import validate_document
+
+    library = _library(args)
+    status = EXIT_OK
+    for path in args.files:
+        try:
+            doc = _read(path, args)
+        except MtlxUsageError as exc:
+            print(exc, file=sys.stderr)
+            status = max(status, EXIT_USAGE)
+            continue
+        except MtlxParseError as exc:
+            print(exc)
+            status = max(status, EXIT_ERRORS)
+            continue
+        issues: list[Issue] = list(doc.read_issues) + validate_document(doc, library)
+        for issue in issues:
+            if args.no_info and issue.severity is Severity.INFO:
+                continue
+            print(issue)
+        if any(i.severity is Severity.ERROR for i in issues):
+            status = max(status, EXIT_ERRORS)
+    return status
+
+
+def _emit(text: str, output: str) -> None:
+    if output == "-":
+        sys.stdout.write(text)
+    else:
+        write_bytes_atomic(text.encode("utf-8"), output)
+
+
+def _warn_read_issues(doc: Document) -> None:
+    for issue in doc.read_issues:
+        print(issue, file=sys.stderr)
+
+
+def _format(args: argparse.Namespace) -> int:
+    doc = _read(args.file, args)
+    _warn_read_issues(doc)
+    _emit(to_string(doc, canonical_values=args.canonical_values), args.output)
+    return EXIT_OK
+
+
+def document_info(doc: Document) -> dict:
+    """The nodegraph tree with node counts per graph, maximum nesting depth and version."""
+    def graph_entry(graph: NodeGraph, depth: int) -> dict:
+        return {"name": graph.name, "name_path": graph.name_path, "depth": depth, "nodes": len(graph.nodes()),
+                "inputs": len(graph.inputs()), "outputs": len(graph.outputs()),
+                "functional": graph.is_functional, "nodegraphs": []}
+
+    roots: list[dict] = []
+    max_depth = 0
+    total_nodes = len(doc.nodes())
+    total_graphs = 0
+    stack: list[tuple[NodeGraph, int, list]] = [(g, 1, roots) for g in reversed(doc.nodegraphs())]
+    while stack:
+        graph, depth, siblings = stack.pop()
+        entry = graph_entry(graph, depth)
+        siblings.append(entry)
+        total_graphs += 1
+        total_nodes += entry["nodes"]
+        max_depth = max(max_depth, depth)
+        stack.extend((g, depth + 1, entry["nodegraphs"]) for g in reversed(graph.nodegraphs()))
+    return {
+        "file": doc.filename,
+        "version": doc.version,
+        "max_depth": max_depth,
+        "nodegraph_count": total_graphs,
+        "node_count": total_nodes,
+        "document_nodes": len([n for n in doc.children if isinstance(n, Node)]),
+        "nodedefs": len(doc.nodedefs()),
+        "includes": [inc.href for inc, _ in doc.included],
+        "nodegraphs": roots,
+    }
+
+
+def _info(args: argparse.Namespace) -> int:
+    doc = _read(args.file, args)
+    _warn_read_issues(doc)
+    info = document_info(doc)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return EXIT_OK
+    print(f"{args.file}: MaterialX {info['version'] or '(no version)'}")
+    print(f"  nodegraphs: {info['nodegraph_count']}, nodes: {info['node_count']}, max depth: {info['max_depth']}")
+    if info["document_nodes"]:
+        print(f"  document-level nodes: {info['document_nodes']}")
+    if info["includes"]:
+        print(f"  includes: {', '.join(info['includes'])}")
+    stack = [(g, 0) for g in reversed(info["nodegraphs"])]
+    while stack:
+        entry, indent = stack.pop()
+        kind = " (functional)" if entry["functional"] else ""
+        print(f"  {'  ' * indent}{entry['name']}{kind}: {entry['nodes']} nodes, "
+              f"{entry['inputs']} inputs, {entry['outputs']} outputs")
+        stack.extend((g, indent + 1) for g in reversed(entry["nodegraphs"]))
+    return EXIT_OK
+
+
+def _parse_at(text: str | None) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        u, v = (float(x) for x in text.split(","))
+    except ValueError:
+        raise MtlxUsageError(f"--at expects U,V (two numbers), got '{text}'") from None
+    return (u, v)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from .evaluate import Evaluator
+    from .values import format_value
+
+    doc = _read(args.file, args)
+    _warn_read_issues(doc)
+    result = Evaluator(doc, _library(args)).evaluate_path(args.path, at=_parse_at(args.at))
+    print(format_value(result.type, result.value))
+    return EXIT_OK
+
+
+def _flatten(args: argparse.Namespace) -> int:
+    from .flatten import flatten_document
+
+    doc = _read(args.file, args)
+    _warn_read_issues(doc)
+    flat = flatten_document(doc, _library(args), expand_definitions=args.expand_definitions)
+    _emit(to_string(flat), args.output)
+    return EXIT_OK

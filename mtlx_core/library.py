@@ -1,0 +1,238 @@
+"""Node definitions: find the MaterialX data libraries, load them once, and match nodes to nodedefs.
+
+Search order (first hit for the standard libraries wins; explicit folders are always loaded as well):
+1. explicit search paths (the ``search_paths`` argument, or ``--search-path`` on the CLI);
+2. ``MATERIALX_SEARCH_PATH`` (``os.pathsep``-separated);
+3. Blender's bundled libraries: ``bpy/lib/materialx/libraries`` of the bpy module, or a Blender install's copy;
+4. the ``MaterialX`` Python package's ``libraries/``.
+No copy is vendored. Parsed libraries are cached in memory and, keyed by file sizes and mtimes, on disk
+(``$XDG_CACHE_HOME/mtlx_core``), so a small document does not pay for parsing the whole standard library.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.util
+import os
+import pickle
+import sys
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from .model import Document, Implementation, Node, NodeDef, NodeGraph
+from .read import read_file
+
+# Folders of a standard library root that hold definitions and nodegraph implementations. Code-generator
+# folders (genglsl, genosl, …) hold only target implementations and are skipped.
+STANDARD_FOLDERS = ("stdlib", "pbrlib", "bxdf", "lights", "nprlib", "cmlib")
+_CACHE_VERSION = "1"
+
+
+def _module_dir(name: str) -> Path | None:
+    """A package's folder without importing it: importing bpy from the core is forbidden."""
+    if name in sys.modules and getattr(sys.modules[name], "__file__", None):
+        return Path(sys.modules[name].__file__).parent
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.origin:
+        return None
+    return Path(spec.origin).parent
+
+
+def candidate_roots(search_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
+    """Every folder that may hold MaterialX libraries, in search order."""
+    roots: list[Path] = [Path(p) for p in search_paths]
+    env = os.environ.get("MATERIALX_SEARCH_PATH", "")
+    roots += [Path(p) for p in env.split(os.pathsep) if p]
+    bpy_dir = _module_dir("bpy")
+    if bpy_dir is not None:
+        roots.append(bpy_dir / "lib" / "materialx" / "libraries")
+    exe = Path(sys.executable).resolve().parent
+    # A Blender install keeps them next to the binary (Linux/Windows) or under Resources (macOS).
+    roots += [exe / "lib" / "materialx" / "libraries", exe.parent / "Resources" / "lib" / "materialx" / "libraries"]
+    mx_dir = _module_dir("MaterialX")
+    if mx_dir is not None:
+        roots.append(mx_dir / "libraries")
+    return roots
+
+
+def _expand_root(root: Path) -> Path:
+    """Accept a folder that is a libraries root or contains one."""
+    if (root / "stdlib").is_dir():
+        return root
+    if (root / "libraries" / "stdlib").is_dir():
+        return root / "libraries"
+    return root
+
+
+def library_files(search_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
+    """The .mtlx files to load: explicit folders whole, then the first standard library found."""
+    files: list[Path] = []
+    standard: Path | None = None
+    explicit = [Path(p) for p in search_paths] + [
+        Path(p) for p in os.environ.get("MATERIALX_SEARCH_PATH", "").split(os.pathsep) if p]
+    for root in explicit:
+        root = _expand_root(root)
+        if (root / "stdlib" / "stdlib_defs.mtlx").is_file():
+            standard = standard or root
+            continue
+        if root.is_file() and root.suffix == ".mtlx":
+            files.append(root)
+        elif root.is_dir():
+            files += sorted(p for p in root.rglob("*.mtlx") if not _is_codegen(p, root))
+    if standard is None:
+        for root in candidate_roots(()):
+            root = _expand_root(root)
+            if (root / "stdlib" / "stdlib_defs.mtlx").is_file():
+                standard = root
+                break
+    if standard is not None:
+        for folder in STANDARD_FOLDERS:
+            files += sorted(p for p in (standard / folder).rglob("*.mtlx") if not _is_codegen(p, standard))
+    return files
+
+
+def _is_codegen(path: Path, root: Path) -> bool:
+    return any(part.startswith("gen") for part in path.relative_to(root).parts[:-1])
+
+
+class Library:
+    """Node definitions and their nodegraph implementations, indexed for matching."""
+
+    def __init__(self, documents: Iterable[Document] = ()):
+        self.documents: list[Document] = []
+        self.nodedefs: dict[str, NodeDef] = {}
+        self._by_category: dict[str, list[NodeDef]] = {}
+        self._graphs: dict[str, NodeGraph] = {}
+        for doc in documents:
+            self.add_document(doc)
+
+    def add_document(self, doc: Document, override: bool = False) -> None:
+        """Index a document's nodedefs and functional graphs (and those of what it includes)."""
+        for d in doc.all_documents():
+            self.documents.append(d)
+            for el in d.children:
+                if isinstance(el, NodeDef):
+                    if override or el.name not in self.nodedefs:
+                        self.nodedefs[el.name] = el
+                        self._by_category.setdefault(el.qualified_node, []).append(el)
+                        if override:
+                            self._by_category[el.qualified_node].sort(key=lambda n: n is not el)
+                elif isinstance(el, NodeGraph) and el.nodedef_name:
+                    if override or el.nodedef_name not in self._graphs:
+                        self._graphs[el.nodedef_name] = el
+                elif isinstance(el, Implementation) and el.get("nodegraph") and el.get("nodedef"):
+                    graph = d.child(el.get("nodegraph") or "")
+                    if isinstance(graph, NodeGraph) and (override or el.get("nodedef") not in self._graphs):
+                        self._graphs[el.get("nodedef") or ""] = graph
+
+    def with_document(self, doc: Document) -> Library:
+        """A view that adds a document's own definitions, which win over the library's."""
+        view = Library()
+        view.documents = list(self.documents)
+        view.nodedefs = dict(self.nodedefs)
+        view._by_category = {k: list(v) for k, v in self._by_category.items()}
+        view._graphs = dict(self._graphs)
+        view.add_document(doc, override=True)
+        return view
+
+    def categories(self) -> list[str]:
+        return sorted(self._by_category)
+
+    def nodedefs_for(self, category: str) -> list[NodeDef]:
+        return self._by_category.get(category, [])
+
+    def implementation_graph(self, nodedef: NodeDef) -> NodeGraph | None:
+        """The functional nodegraph that implements a nodedef, if it has one."""
+        return self._graphs.get(nodedef.name)
+
+    def category_of(self, node: Node) -> str:
+        """The category to look up: a namespace inherited from an enclosing graph qualifies the tag."""
+        if ":" in node.tag:
+            return node.tag
+        ns = node.parent.inherited("namespace") if node.parent is not None else None
+        if ns and f"{ns}:{node.tag}" in self._by_category:
+            return f"{ns}:{node.tag}"
+        return node.tag
+
+    def match(self, node: Node) -> NodeDef | None:
+        """The nodedef of a node, as MaterialX picks it: explicit ``nodedef=``, else category, output type and
+        input types must fit; the default version is preferred."""
+        explicit = node.get("nodedef")
+        if explicit:
+            return self.nodedefs.get(explicit)
+        candidates = [nd for nd in self._by_category.get(self.category_of(node), []) if self._fits(node, nd)]
+        if not candidates:
+            return None
+        version = node.get("version")
+        if version:
+            for nd in candidates:
+                if nd.get("version") == version:
+                    return nd
+        for nd in candidates:
+            if nd.get("isdefaultversion") == "true":
+                return nd
+        return candidates[0]
+
+    @staticmethod
+    def _fits(node: Node, nd: NodeDef) -> bool:
+        outputs = nd.outputs()
+        node_type = node.type
+        if node_type == "multioutput" or (not node_type and len(outputs) > 1):
+            if len(outputs) < 2:
+                return False
+        elif not outputs or (node_type and outputs[0].type != node_type):
+            return False
+        for inp in node.inputs():
+            nd_input = nd.input(inp.name)
+            if nd_input is None or (inp.type and nd_input.type != inp.type):
+                return False
+        return True
+
+
+_memory_cache: dict[tuple, Library] = {}
+
+
+def load_library(search_paths: Sequence[str | os.PathLike] = (), use_disk_cache: bool = True) -> Library:
+    """Load (or fetch from cache) the definitions found on the search path."""
+    files = library_files(search_paths)
+    stamp = tuple((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files)
+    if stamp in _memory_cache:
+        return _memory_cache[stamp]
+    lib = _load_from_disk_cache(stamp) if use_disk_cache else None
+    if lib is None:
+        lib = Library(read_file(p) for p in files)
+        if use_disk_cache:
+            _store_disk_cache(stamp, lib)
+    _memory_cache[stamp] = lib
+    return lib
+
+
+def _cache_path(stamp: tuple) -> Path:
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mtlx_core"
+    digest = hashlib.sha256(repr((_CACHE_VERSION, __name__, sys.version_info[:2], stamp)).encode()).hexdigest()[:24]
+    return base / f"library-{digest}.pickle"
+
+
+def _load_from_disk_cache(stamp: tuple) -> Library | None:
+    path = _cache_path(stamp)
+    try:
+        with path.open("rb") as fh:
+            lib = pickle.load(fh)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError):
+        return None
+    return lib if isinstance(lib, Library) else None
+
+
+def _store_disk_cache(stamp: tuple, lib: Library) -> None:
+    path = _cache_path(stamp)
+    # A cache that can't be written is only slower, never wrong.
+    with contextlib.suppress(OSError, pickle.PicklingError, RecursionError):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        with tmp.open("wb") as fh:
+            pickle.dump(lib, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)

@@ -1,0 +1,403 @@
+"""Read MaterialX files into the document model, safely.
+
+Security: a MaterialX document never needs a DTD, so any ``<!DOCTYPE``/``<!ENTITY`` is refused before a
+parser sees the bytes; that closes entity expansion (billion laughs) and XXE at once. lxml is then run with
+entity resolution, DTD loading and the network all off. XIncludes are resolved here, not by libxml2, against
+the including file's folder and the search path only; URLs are refused.
+
+libxml2 refuses documents nested deeper than 2048 elements even with ``huge_tree``. Those (and only those) are
+read with the standard library's expat under the same rules; both parsers feed one builder, and a test proves
+they build identical models.
+
+Recovery mode (on by default, off with ``strict=True``): MaterialX's own reader takes two kinds of not-quite-XML
+found in real files. An undeclared prefix such as ``<npr_test:toon_shade>`` is MaterialX's namespace syntax, so
+it is read as a plain qualified name; an unescaped ``<`` inside an attribute value is read as ``&lt;``. Each
+recovery adds a warning with its line to ``Document.read_issues``; nothing is changed silently.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import xml.parsers.expat
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import Issue, MtlxIncludeError, MtlxParseError, MtlxSecurityError, Severity
+from .model import XINCLUDE_NS, Comment, Document, Element, Include, make_element
+
+_LXML_MAX_DEPTH = 2048
+_SENTINEL_NS = "urn:x-mtlx-undeclared:"
+_DTD_RE = re.compile(rb"<!(DOCTYPE|ENTITY)", re.IGNORECASE)
+_DECL_RE = re.compile(rb"^\s*(<\?xml[^>]*\?>)")
+_URL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
+_PREFIX_RE = re.compile(r"[<\s/]([A-Za-z_][\w.-]*):[A-Za-z_][\w.-]*")
+_RUN_TOGETHER_RE = re.compile(r"<([A-Za-z_][\w:]*)=")
+
+
+def read_file(path: str | os.PathLike, search_paths: Sequence[str | os.PathLike] = (),
+              strict: bool = False) -> Document:
+    """Read a .mtlx file and the documents it includes.
+
+    Raises MtlxParseError (with file and line) for bytes that are not a MaterialX document, MtlxSecurityError for
+    a DTD or entities, and MtlxIncludeError for an include that is missing, escapes, or loops.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise MtlxParseError(f"cannot read file: {exc.strerror or exc}", str(path)) from None
+    roots = [_real(path.parent)] + [_real(Path(p)) for p in search_paths]
+    return _read(data, str(path), roots, strict, stack=[_real(path)], cache={})
+
+
+def read_string(text: str | bytes, filename: str | None = None, search_paths: Sequence[str | os.PathLike] = (),
+                strict: bool = False) -> Document:
+    """Read a document from memory; includes resolve against the filename's folder and the search path."""
+    data = text.encode("utf-8") if isinstance(text, str) else text
+    base = Path(filename).parent if filename else Path.cwd()
+    roots = [_real(base)] + [_real(Path(p)) for p in search_paths]
+    return _read(data, filename or "<string>", roots, strict, stack=[], cache={})
+
+
+def _real(path: Path) -> Path:
+    return Path(os.path.realpath(path))
+
+
+def _read(data: bytes, filename: str, roots: list[Path], strict: bool, stack: list[Path],
+          cache: dict[Path, Document]) -> Document:
+    _refuse_dtd(data, filename)
+    builder = _Builder(filename)
+    try:
+        _parse_with_lxml(data, filename, builder, strict)
+    except _TooDeepError:
+        builder = _Builder(filename)
+        _parse_with_expat(data, filename, builder)
+    doc = builder.finish()
+    match = _DECL_RE.match(data)
+    doc.xml_declaration = match.group(1).decode("ascii", "replace") if match else None
+    _load_includes(doc, filename, roots, strict, stack, cache)
+    return doc
+
+
+def _refuse_dtd(data: bytes, filename: str) -> None:
+    match = _DTD_RE.search(data)
+    if match:
+        line = data.count(b"\n", 0, match.start()) + 1
+        kind = match.group(1).decode().upper()
+        raise MtlxSecurityError(
+            f"<!{kind} ...> is not allowed: MaterialX documents have no DTD, and entities are refused "
+            "(no entity expansion, no external entities)", filename, line)
+
+
+class _TooDeepError(Exception):
+    pass
+
+
+# -- the builder both parsers feed ------------------------------------------------------------------------------
+class _Builder:
+    """Builds model elements from start/end/comment events and records recovery warnings."""
+
+    def __init__(self, filename: str):
+        self.filename = filename
+        self.doc: Document | None = None
+        self.stack: list[Element] = []
+        self.prolog: list[Comment] = []
+        self.declared: list[set[str]] = [{"xml", "xmlns"}]
+        self.warned_prefixes: set[str] = set()
+        self.issues: list[Issue] = []
+
+    def start(self, tag: str, attrs: Iterable[tuple[str, str]], line: int | None) -> None:
+        plain: dict[str, str] = {}
+        ns: dict[str, str] = {}
+        for key, value in attrs:
+            if key == "xmlns" or key.startswith("xmlns:"):
+                prefix = key[6:]
+                if not value.startswith(_SENTINEL_NS):
+                    ns[prefix] = value
+            else:
+                plain[key] = value
+        declared = self.declared[-1] | set(ns) if ns else self.declared[-1]
+        self.declared.append(declared)
+        for qname in (tag, *plain):
+            if ":" in qname:
+                self._check_prefix(qname, declared, line)
+        if self.doc is None:
+            if tag != "materialx":
+                raise MtlxParseError(f"not a MaterialX document: the root element is <{tag}>, not <materialx>",
+                                     self.filename, line)
+            self.doc = Document(tag, plain, line)
+            self.doc.filename = self.filename
+            el: Element = self.doc
+        else:
+            el = make_element(tag, plain, self.stack[-1], line)
+        el.nsdecls = ns
+        self.stack.append(el)
+
+    def _check_prefix(self, qname: str, declared: set[str], line: int | None) -> None:
+        prefix = qname.split(":", 1)[0]
+        if prefix not in declared and prefix not in self.warned_prefixes:
+            self.warned_prefixes.add(prefix)
+            self.issues.append(Issue(
+                Severity.WARNING,
+                f"namespace prefix '{prefix}' in '{qname}' is not declared; read as MaterialX namespace syntax "
+                "(recovery mode: the file is not well-formed XML with namespaces)",
+                self.filename, line, code="recovered-prefix"))
+
+    def end(self) -> None:
+        self.stack.pop()
+        self.declared.pop()
+
+    def data(self, text: str) -> None:
+        if self.stack and text.strip():
+            el = self.stack[-1]
+            el.text = (el.text or "") + text
+
+    def comment(self, text: str, line: int | None) -> None:
+        c = Comment(text, line)
+        if self.stack:
+            self.stack[-1].add(c)
+        elif self.doc is None:
+            self.prolog.append(c)
+        # Comments after the root element are rare; they are kept as trailing prolog of the document.
+        else:
+            self.doc.epilog.append(c)
+
+    def finish(self) -> Document:
+        if self.doc is None:
+            raise MtlxParseError("the document is empty: no <materialx> element", self.filename, 1)
+        self.doc.prolog = self.prolog
+        self.doc.read_issues.extend(self.issues)
+        return self.doc
+
+
+# -- lxml -------------------------------------------------------------------------------------------------------
+def _safe_parser() -> etree.XMLParser:
+    return etree.XMLParser(
+        resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False, huge_tree=True,
+        remove_comments=False, remove_pis=True, strip_cdata=True, collect_ids=False)
+
+
+def _parse_with_lxml(data: bytes, filename: str, builder: _Builder, strict: bool) -> None:
+    try:
+        root = etree.fromstring(data, _safe_parser())
+    except etree.XMLSyntaxError as exc:
+        if "Excessive depth" in str(exc):
+            raise _TooDeepError() from None
+        if strict:
+            raise _syntax_error(exc, data, filename) from None
+        root = _recover(data, filename, exc, builder)
+    _feed_lxml(root, builder)
+
+
+def _recover(data: bytes, filename: str, first_error: etree.XMLSyntaxError, builder: _Builder) -> etree._Element:
+    """Apply the two documented repairs, then parse again; if that still fails, report the original error."""
+    text = data.decode("utf-8", errors="strict") if _is_utf8(data) else None
+    if text is None:
+        raise _syntax_error(first_error, data, filename) from None
+    fixed, escaped_lines = _escape_lt_in_attributes(text)
+    fixed = _declare_undeclared_prefixes(fixed)
+    if fixed == text:
+        raise _syntax_error(first_error, data, filename) from None
+    try:
+        root = etree.fromstring(fixed.encode("utf-8"), _safe_parser())
+    except etree.XMLSyntaxError:
+        raise _syntax_error(first_error, data, filename) from None
+    for line in escaped_lines:
+        builder.issues.append(Issue(
+            Severity.WARNING, "unescaped '<' inside an attribute value; read as '&lt;' (recovery mode)",
+            filename, line, code="recovered-lt"))
+    return root
+
+
+def _is_utf8(data: bytes) -> bool:
+    try:
+        data.decode("utf-8")
+        return True
+    except UnicodeDecodeError:
+        return False
+
+
+def _syntax_error(exc: etree.XMLSyntaxError, data: bytes, filename: str) -> MtlxParseError:
+    line = exc.lineno or 1
+    message = re.sub(r", line \d+, column \d+$", "", exc.msg or str(exc)).strip()
+    column = exc.position[1] if exc.position else None
+    text_lines = data.decode("utf-8", "replace").splitlines()
+    source_line = text_lines[line - 1] if 0 < line <= len(text_lines) else ""
+    hint = ""
+    run_together = _RUN_TOGETHER_RE.search(source_line)
+    if run_together:
+        hint = f"; '<{run_together.group(1)}=' runs a tag name into an attribute: is a space missing?"
+    where = f" (column {column})" if column else ""
+    return MtlxParseError(f"malformed XML: {message}{where}{hint}", filename, line)
+
+
+def _escape_lt_in_attributes(text: str) -> tuple[str, list[int]]:
+    """Escape '<' inside quoted attribute values of start tags; return the text and the lines touched."""
+    out: list[str] = []
+    lines: list[int] = []
+    i, n, line = 0, len(text), 1
+    in_tag = False
+    quote = ""
+    while i < n:
+        ch = text[i]
+        if ch == "\n":
+            line += 1
+        if quote:
+            if ch == quote:
+                quote = ""
+            elif ch == "<":
+                out.append("&lt;")
+                if not lines or lines[-1] != line:
+                    lines.append(line)
+                i += 1
+                continue
+        elif in_tag:
+            if ch in "\"'":
+                quote = ch
+            elif ch == ">":
+                in_tag = False
+        elif ch == "<":
+            for opener, closer in (("<!--", "-->"), ("<![CDATA[", "]]>"), ("<?", "?>")):
+                if text.startswith(opener, i):
+                    end = text.find(closer, i)
+                    end = n if end < 0 else end + len(closer)
+                    chunk = text[i:end]
+                    out.append(chunk)
+                    line += chunk.count("\n")
+                    i = end
+                    break
+            else:
+                in_tag = True
+                out.append(ch)
+                i += 1
+            continue
+        out.append(ch)
+        i += 1
+    return "".join(out), lines
+
+
+def _declare_undeclared_prefixes(text: str) -> str:
+    used = {m.group(1) for m in _PREFIX_RE.finditer(text)} - {"xml", "xmlns"}
+    declared = set(re.findall(r"xmlns:([A-Za-z_][\w.-]*)\s*=", text))
+    missing = sorted(used - declared)
+    if not missing:
+        return text
+    match = re.search(r"<materialx\b", text)
+    if not match:
+        return text
+    decls = "".join(f' xmlns:{p}="{_SENTINEL_NS}{p}"' for p in missing)
+    return text[: match.end()] + decls + text[match.end():]
+
+
+def _qname(name: str, nsmap: dict) -> str:
+    if name[0] != "{":
+        return name
+    uri, local = name[1:].split("}", 1)
+    if uri.startswith(_SENTINEL_NS):
+        return f"{uri[len(_SENTINEL_NS):]}:{local}"
+    for prefix, u in nsmap.items():
+        if u == uri and prefix:
+            return f"{prefix}:{local}"
+    if uri == "http://www.w3.org/XML/1998/namespace":
+        return f"xml:{local}"
+    return local
+
+
+def _feed_lxml(root: etree._Element, builder: _Builder) -> None:
+    for sibling in reversed(list(root.itersiblings(preceding=True))):
+        if isinstance(sibling, etree._Comment):
+            builder.comment(sibling.text or "", sibling.sourceline)
+    parent_ns: dict = {}
+    for event, el in etree.iterwalk(root, events=("start", "end", "comment")):
+        if event == "comment":
+            if el is not root:
+                builder.comment(el.text or "", el.sourceline)
+            continue
+        if event == "end":
+            builder.end()
+            continue
+        nsmap = el.nsmap
+        parent = el.getparent()
+        parent_ns = parent.nsmap if parent is not None else {}
+        attrs = [(f"xmlns:{p}" if p else "xmlns", u) for p, u in nsmap.items() if parent_ns.get(p) != u]
+        attrs.extend((_qname(k, nsmap), v) for k, v in el.attrib.items())
+        builder.start(_qname(el.tag, nsmap), attrs, el.sourceline)
+        if el.text:
+            builder.data(el.text)
+    for sibling in root.itersiblings():
+        if isinstance(sibling, etree._Comment):
+            builder.comment(sibling.text or "", sibling.sourceline)
+
+
+# -- expat, for documents deeper than libxml2 allows ------------------------------------------------------------
+def _parse_with_expat(data: bytes, filename: str, builder: _Builder) -> None:
+    parser = xml.parsers.expat.ParserCreate()
+    parser.ordered_attributes = True
+    parser.SetParamEntityParsing(xml.parsers.expat.XML_PARAM_ENTITY_PARSING_NEVER)
+
+    def start(tag: str, flat: list[str]) -> None:
+        builder.start(tag, zip(flat[0::2], flat[1::2], strict=True), parser.CurrentLineNumber)
+
+    def refuse(*_args: object) -> None:
+        raise MtlxSecurityError("DTDs and entities are not allowed", filename, parser.CurrentLineNumber)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda _tag: builder.end()
+    parser.CharacterDataHandler = builder.data
+    parser.CommentHandler = lambda text: builder.comment(text, parser.CurrentLineNumber)
+    parser.StartDoctypeDeclHandler = refuse
+    parser.EntityDeclHandler = refuse
+    try:
+        parser.Parse(data, True)
+    except xml.parsers.expat.ExpatError as exc:
+        message = xml.parsers.expat.ErrorString(exc.code)
+        raise MtlxParseError(f"malformed XML: {message} (column {exc.offset + 1})", filename, exc.lineno) from None
+
+
+# -- XInclude ---------------------------------------------------------------------------------------------------
+def _load_includes(doc: Document, filename: str, roots: list[Path], strict: bool, stack: list[Path],
+                   cache: dict[Path, Document]) -> None:
+    includes = [el for el in doc.walk() if isinstance(el, Include)]
+    if not includes:
+        return
+    base = Path(filename).parent if filename and not filename.startswith("<") else roots[0]
+    for inc in includes:
+        target = _resolve_href(inc, filename, base, roots)
+        if target in stack:
+            chain = " -> ".join(p.name for p in [*stack, target])
+            raise MtlxIncludeError(f"include cycle: {chain}", filename, inc.line, inc.name_path)
+        if target not in cache:
+            data = target.read_bytes()
+            cache[target] = _read(data, str(target), roots, strict, [*stack, target], cache)
+        doc.included.append((inc, cache[target]))
+
+
+def _resolve_href(inc: Include, filename: str, base: Path, roots: list[Path]) -> Path:
+    href = inc.href
+    if not href:
+        raise MtlxIncludeError("<xi:include> has no href", filename, inc.line)
+    if _URL_RE.match(href) and not re.match(r"^[A-Za-z]:[\\/]", href):
+        raise MtlxIncludeError(f"include '{href}' is a URL; only files beside the document or on the search "
+                               "path can be included", filename, inc.line)
+    candidates = [base / href] + [r / href for r in roots[1:]]
+    for cand in candidates:
+        real = _real(cand)
+        if not any(real == r or r in real.parents for r in roots):
+            continue
+        if real.is_file():
+            return real
+    # Distinguish "escapes the allowed folders" from "missing" for a precise message.
+    for cand in candidates:
+        real = _real(cand)
+        if real.is_file() and not any(real == r or r in real.parents for r in roots):
+            raise MtlxIncludeError(
+                f"include '{href}' resolves to {real}, outside the document's folder and the search path",
+                filename, inc.line)
+    looked = ", ".join(str(c.parent) for c in candidates)
+    raise MtlxIncludeError(f"included file '{href}' not found (looked in {looked})", filename, inc.line)
+
+
+__all__ = ["XINCLUDE_NS", "read_file", "read_string"]
