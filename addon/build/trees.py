@@ -1,0 +1,248 @@
+"""Build an ImportPlan with bpy: node groups innermost first, then materials that instance them.
+
+Every RNA write costs time proportional to the tree being edited and to every tree using it (shared FACTS),
+so each tree is finished before anything instances it, locations are written in one ``foreach_set``, and
+recipe groups are built once per nodedef and shared.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import bpy
+
+from ..map.plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, TreePlan
+from ..map.recipe import Recipe
+from ..map.types import socket_type, to_socket_value
+from . import hooks
+from .layout import layout_tree
+
+_SKIP_IDENTIFIERS = frozenset({"__extend__"})
+
+
+@dataclass
+class BuiltNode:
+    node: Any
+    inputs: dict[str, list[Any]] = field(default_factory=dict)  # MaterialX input -> Blender sockets
+    outputs: dict[str, Any] = field(default_factory=dict)  # MaterialX output -> Blender socket
+
+
+@dataclass
+class BuildResult:
+    groups: dict[str, Any] = field(default_factory=dict)  # plan key -> node group
+    materials: dict[str, Any] = field(default_factory=dict)  # plan key -> material
+    node_count: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+
+def _by_identifier(sockets) -> dict[str, Any]:
+    return {s.identifier: s for s in sockets if s.identifier not in _SKIP_IDENTIFIERS}
+
+
+class TreeBuilder:
+    def __init__(self, plan: ImportPlan):
+        self.plan = plan
+        self.result = BuildResult()
+        # plan key -> (group, {input name: identifier}, {output name: identifier})
+        self._interfaces: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
+        self._recipe_groups: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
+
+    def build(self) -> BuildResult:
+        for tree_plan in self.plan.trees:
+            if tree_plan.kind == "material":
+                self._build_material(tree_plan)
+            else:
+                self._build_group(tree_plan)
+        return self.result
+
+    # -- trees ------------------------------------------------------------------------------------------------
+    def _new_group(self, name: str, inputs: list[SocketPlan], outputs: list[SocketPlan]
+                   ) -> tuple[Any, dict[str, str], dict[str, str]]:
+        group = bpy.data.node_groups.new(name, "ShaderNodeTree")
+        in_ids: dict[str, str] = {}
+        out_ids: dict[str, str] = {}
+        for sp in outputs:
+            if sp.socket_type:
+                out_ids[sp.name] = group.interface.new_socket(sp.name, in_out="OUTPUT",
+                                                              socket_type=sp.socket_type).identifier
+        for sp in inputs:
+            if not sp.socket_type:
+                continue
+            item = group.interface.new_socket(sp.name, in_out="INPUT", socket_type=sp.socket_type)
+            if sp.default is not None:
+                set_socket_value(item, sp.mtlx_type, sp.default)
+            in_ids[sp.name] = item.identifier
+        return group, in_ids, out_ids
+
+    def _build_group(self, tp: TreePlan) -> None:
+        group, in_ids, out_ids = self._new_group(tp.name, tp.inputs, tp.outputs)
+        for key, value in tp.props.items():
+            group[key] = value
+        strings = {sp.name: sp.attrs for sp in tp.inputs if not sp.socket_type}
+        if strings:
+            import json
+
+            group["mtlx_property_inputs"] = json.dumps(strings)
+        self._interfaces[tp.key] = (group, in_ids, out_ids)
+        self.result.groups[tp.key] = group
+        if tp.props.get("mtlx_placeholder"):
+            self._fill_placeholder(group, in_ids, out_ids)
+            return
+        gin = group.nodes.new("NodeGroupInput")
+        gout = group.nodes.new("NodeGroupOutput")
+        io = {GROUP_INPUT: BuiltNode(gin, outputs={n: s for n, s in self._map_ids(gin.outputs, in_ids).items()}),
+              GROUP_OUTPUT: BuiltNode(gout, inputs={n: [s] for n, s in self._map_ids(gout.inputs, out_ids).items()})}
+        self._fill(group, tp, io)
+
+    def _build_material(self, tp: TreePlan) -> None:
+        mat = bpy.data.materials.new(tp.name)
+        if mat.node_tree is None:
+            mat.use_nodes = True
+        tree = mat.node_tree
+        tree.nodes.clear()
+        for key, value in tp.props.items():
+            mat[key] = value
+        self.result.materials[tp.key] = mat
+        self._fill(tree, tp, {})
+
+    @staticmethod
+    def _map_ids(sockets, ids: dict[str, str]) -> dict[str, Any]:
+        by_id = _by_identifier(sockets)
+        return {name: by_id[ident] for name, ident in ids.items() if ident in by_id}
+
+    def _fill(self, tree, tp: TreePlan, built: dict[str, BuiltNode]) -> None:
+        for np_ in tp.nodes:
+            built[np_.name] = self._make_node(tree, np_)
+        self.result.node_count += len(tp.nodes)
+        for link in tp.links:
+            src = built.get(link.from_node)
+            dst = built.get(link.to_node)
+            if src is None or dst is None:
+                continue
+            out_socket = src.outputs.get(link.from_port)
+            in_sockets = dst.inputs.get(link.to_port, [])
+            if out_socket is None or not in_sockets:
+                self.result.warnings.append(
+                    f"{tp.name}: link {link.from_node}.{link.from_port} -> {link.to_node}.{link.to_port} "
+                    "has no Blender socket")
+                continue
+            for sock in in_sockets:
+                tree.links.new(out_socket, sock)
+        layout_tree(tree, tp, built)
+
+    # -- nodes ------------------------------------------------------------------------------------------------
+    def _make_node(self, tree, np_: NodePlan) -> BuiltNode:
+        if np_.recipe is not None and np_.recipe.is_single:
+            built = self._native(tree, np_.recipe)
+        elif np_.recipe is not None:
+            group, in_ids, out_ids = self._recipe_group(np_)
+            built = self._group_node(tree, group, in_ids, out_ids)
+        else:
+            group, in_ids, out_ids = self._interfaces[np_.group]
+            built = self._group_node(tree, group, in_ids, out_ids)
+        node = built.node
+        node.name = np_.name
+        if np_.label:
+            node.label = np_.label
+        for key, value in np_.props.items():
+            node[key] = value if not isinstance(value, dict) else _json(value)
+        for name, (mtype, value) in np_.values.items():
+            for sock in built.inputs.get(name, []):
+                set_socket_value(sock, mtype, value)
+        if np_.recipe is not None and np_.recipe.hook:
+            hooks.run(np_.recipe.hook, node, np_, self.result.warnings)
+        return built
+
+    @staticmethod
+    def _native(tree, recipe: Recipe) -> BuiltNode:
+        spec = recipe.nodes[0]
+        node = tree.nodes.new(spec.bl_idname)
+        for prop, value in spec.props.items():
+            setattr(node, prop, value)
+        ins = _by_identifier(node.inputs)
+        outs = _by_identifier(node.outputs)
+        for ident, value in spec.defaults.items():
+            ins[ident].default_value = value
+        return BuiltNode(node, inputs={n: [ins[ref[1]] for ref in refs] for n, refs in recipe.inputs.items()},
+                         outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()})
+
+    def _group_node(self, tree, group, in_ids: dict[str, str], out_ids: dict[str, str]) -> BuiltNode:
+        node = tree.nodes.new("ShaderNodeGroup")
+        node.node_tree = group
+        ins = self._map_ids(node.inputs, in_ids)
+        return BuiltNode(node, inputs={n: [s] for n, s in ins.items()}, outputs=self._map_ids(node.outputs, out_ids))
+
+    def _recipe_group(self, np_: NodePlan) -> tuple[Any, dict[str, str], dict[str, str]]:
+        """A multi-node recipe becomes a shared group named after its nodedef."""
+        recipe = np_.recipe
+        nodedef_name = np_.props.get("mtlx_nodedef", np_.category)
+        cached = self._recipe_groups.get(nodedef_name)
+        if cached is not None:
+            return cached
+        in_types, out_types = np_.interface or ({}, {})
+        inputs = [SocketPlan(n, t, socket_type(t)) for n, t in in_types.items()]
+        outputs = [SocketPlan(n, t, socket_type(t)) for n, t in out_types.items()]
+        group, in_ids, out_ids = self._new_group(f"mx/{nodedef_name}", inputs, outputs)
+        group["mtlx_nodedef"] = nodedef_name
+        group["mtlx_recipe"] = 1
+        gin = group.nodes.new("NodeGroupInput")
+        gout = group.nodes.new("NodeGroupOutput")
+        made: dict[str, Any] = {}
+        for spec in recipe.nodes:
+            node = group.nodes.new(spec.bl_idname)
+            node.name = spec.key
+            for prop, value in spec.props.items():
+                setattr(node, prop, value)
+            ins = _by_identifier(node.inputs)
+            for ident, value in spec.defaults.items():
+                ins[ident].default_value = value
+            made[spec.key] = node
+        for (fk, fs), (tk, ts) in recipe.links:
+            group.links.new(_by_identifier(made[fk].outputs)[fs], _by_identifier(made[tk].inputs)[ts])
+        gin_out = self._map_ids(gin.outputs, in_ids)
+        for name, refs in recipe.inputs.items():
+            if name in gin_out:
+                for key, ident in refs:
+                    group.links.new(gin_out[name], _by_identifier(made[key].inputs)[ident])
+        gout_in = self._map_ids(gout.inputs, out_ids)
+        for name, (key, ident) in recipe.outputs.items():
+            if name in gout_in:
+                group.links.new(_by_identifier(made[key].outputs)[ident], gout_in[name])
+        self._recipe_groups[nodedef_name] = (group, in_ids, out_ids)
+        return group, in_ids, out_ids
+
+    @staticmethod
+    def _fill_placeholder(group, in_ids: dict[str, str], out_ids: dict[str, str]) -> None:
+        """A labelled, empty group: typed like the nodedef, its outputs at their defaults."""
+        frame = group.nodes.new("NodeFrame")
+        frame.label = "UNSUPPORTED: kept for export"
+        group.nodes.new("NodeGroupInput").location = (-300, 0)
+        group.nodes.new("NodeGroupOutput").location = (300, 0)
+
+
+def set_socket_value(sock, mtype: str, value) -> None:
+    """Write a MaterialX value into a socket, broadcasting a scalar into a vector or colour socket as a
+    link into that socket would (the float-operand ``FA`` nodedefs rely on it)."""
+    if not hasattr(sock, "default_value"):
+        return
+    converted = to_socket_value(mtype, value)
+    current = sock.default_value
+    width = len(current) if hasattr(current, "__len__") else 0
+    if width and not isinstance(converted, tuple):
+        converted = (float(converted),) * 3 + ((1.0,) if width == 4 else ())
+    elif width and len(converted) != width:
+        converted = (tuple(converted) + (0.0, 0.0, 0.0, 1.0)[len(converted):])[:width]
+    elif not width and isinstance(converted, tuple):
+        converted = converted[0]
+    sock.default_value = converted
+
+
+def _json(value: dict) -> str:
+    import json
+
+    return json.dumps(value)
+
+
+def build_plan(plan: ImportPlan) -> BuildResult:
+    return TreeBuilder(plan).build()

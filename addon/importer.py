@@ -1,0 +1,46 @@
+"""The import pipeline: read -> resolve/validate -> map (plan) -> build. Used by the operator and the CLI."""
+
+from __future__ import annotations
+
+from .. import mtlx_core  # noqa: F401  (the core, imported relatively as the extension rules require)
+from ..mtlx_core.errors import MtlxError, Severity
+from ..mtlx_core.library import load_library
+from ..mtlx_core.read import read_file
+from ..mtlx_core.validate import validate_document
+from .map.plan import plan_document
+from .options import ImportOptions, ImportReport
+
+
+def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[ImportReport, object | None]:
+    """Import one .mtlx file into bpy.data. Returns the report and the build result (None on errors).
+
+    Nothing is created when the document has errors: they are all collected first, then reported together.
+    """
+    options = options or ImportOptions()
+    report = ImportReport(file=path)
+    try:
+        doc = read_file(path, search_paths=options.search_paths, strict=options.strict)
+    except MtlxError as exc:
+        report.errors.append(str(exc))
+        return report, None
+    library = load_library(options.search_paths)
+    issues = list(doc.read_issues) + validate_document(doc, library)
+    report.errors += [str(i) for i in issues if i.severity is Severity.ERROR]
+    report.warnings += [str(i) for i in issues if i.severity is Severity.WARNING]
+    if report.errors:
+        return report, None
+    plan = plan_document(doc, library)
+    report.errors += [str(i) for i in plan.issues if i.severity is Severity.ERROR]
+    report.warnings += [str(i) for i in plan.issues if i.severity is Severity.WARNING]
+    report.unsupported = plan.unsupported
+    if report.errors:
+        return report, None
+    from .build.trees import build_plan
+
+    result = build_plan(plan)
+    report.warnings += result.warnings
+    report.materials = [m.name for m in result.materials.values()]
+    report.node_groups = [g.name for k, g in result.groups.items() if not k.startswith("mx/")]
+    report.nodes = result.node_count
+    report.max_depth = max((t.depth for t in plan.trees), default=0)
+    return report, result

@@ -1,0 +1,362 @@
+"""Map a resolved MaterialX document onto a build plan: node trees, nodes and links, with no bpy in sight.
+
+Every nodegraph becomes a TreePlan (a node group); a nested nodegraph is a group node in its parent's plan.
+Each MaterialX node becomes one Blender node: a native node when the table has a one-node recipe, a shared
+group (``mx/<nodedef>``) for a multi-node recipe or a nodegraph implementation from the data library, or a
+labelled placeholder group when nothing maps. Materials (``surfacematerial``) become material trees holding
+the document-level nodes they reach. Trees are listed in build order, innermost and definitions first,
+because every bpy edit costs time proportional to the tree and to every tree that uses it (shared FACTS).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from ...mtlx_core.errors import Issue, MtlxError, Severity
+from ...mtlx_core.library import Library
+from ...mtlx_core.model import Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
+from ...mtlx_core.resolve import Resolver, resolved_filename
+from ...mtlx_core.values import MtlxValueError, Value, parse_value
+from .recipe import Recipe, port_types, recipe_for
+from .types import is_property_only, socket_type
+
+GROUP_INPUT = "__group_input__"
+GROUP_OUTPUT = "__group_output__"
+DOCUMENT_KEY = "__document__"
+LOCATION_SCALE = 200.0  # Blender units per MaterialX xpos/ypos unit; export divides by the same factor
+MATERIAL_CATEGORIES = frozenset({"surfacematerial", "volumematerial"})
+
+
+@dataclass
+class SocketPlan:
+    name: str
+    mtlx_type: str
+    socket_type: str | None  # None: Blender can't hold this type as a socket; kept as a property
+    default: Value | None = None
+    attrs: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class NodePlan:
+    name: str
+    kind: str  # "recipe" | "group" | "placeholder" | "output"
+    category: str
+    recipe: Recipe | None = None
+    group: str | None = None  # key of the TreePlan a group node instances
+    values: dict[str, tuple[str, Value]] = field(default_factory=dict)
+    location: tuple[float, float] | None = None
+    props: dict[str, Any] = field(default_factory=dict)
+    label: str = ""
+    # Port types of the nodedef, by name: a multi-node recipe's group interface is made from them.
+    interface: tuple[dict[str, str], dict[str, str]] | None = None
+
+
+@dataclass
+class LinkPlan:
+    from_node: str
+    from_port: str
+    to_node: str
+    to_port: str
+
+
+@dataclass
+class TreePlan:
+    key: str
+    kind: str  # "group" | "material"
+    name: str
+    inputs: list[SocketPlan] = field(default_factory=list)
+    outputs: list[SocketPlan] = field(default_factory=list)
+    nodes: list[NodePlan] = field(default_factory=list)
+    links: list[LinkPlan] = field(default_factory=list)
+    props: dict[str, Any] = field(default_factory=dict)
+    depth: int = 0
+
+
+@dataclass
+class ImportPlan:
+    trees: list[TreePlan]
+    issues: list[Issue]
+    unsupported: list[dict[str, str]]
+
+    def tree(self, key: str) -> TreePlan:
+        return next(t for t in self.trees if t.key == key)
+
+
+def element_props(el: Element) -> dict[str, Any]:
+    """What export needs back and Blender can't hold: the element's own attributes and its ports', in order."""
+    props: dict[str, Any] = {
+        "mtlx_category": el.tag,
+        "mtlx_name_path": el.name_path,
+        "mtlx_attrs": json.dumps(list(el.attrs.items())),
+    }
+    ports = [list(c.attrs.items()) for c in el.children if isinstance(c, Port) and not isinstance(c, NodeGraph)]
+    if ports:
+        props["mtlx_ports"] = json.dumps(ports)
+    return props
+
+
+class Planner:
+    """Builds an ImportPlan for one document."""
+
+    def __init__(self, doc: Document, library: Library):
+        self.doc = doc
+        self.library = library.with_document(doc)
+        self.resolver = Resolver(self.library)
+        self.trees: dict[str, TreePlan] = {}
+        self.order: list[str] = []
+        self.issues: list[Issue] = []
+        self.unsupported: list[dict[str, str]] = []
+        self._pending: set[str] = set()  # definitions being planned: guards against self-referencing libraries
+        self._instances: list[Node] = []  # node instances whose definitions are being planned, innermost last
+
+    # -- entry ------------------------------------------------------------------------------------------------
+    def plan(self) -> ImportPlan:
+        for graph in self._graphs_innermost_first():
+            self._plan_graph(graph)
+        self._plan_document_scope()
+        return ImportPlan([self.trees[k] for k in self.order], self.issues, self.unsupported)
+
+    def _graphs_innermost_first(self) -> list[NodeGraph]:
+        """Compound graphs in post-order (children before parents), iteratively."""
+        out: list[NodeGraph] = []
+        stack: list[tuple[NodeGraph, bool]] = [(g, False) for g in reversed(self.doc.nodegraphs())
+                                               if not g.is_functional]
+        while stack:
+            graph, done = stack.pop()
+            if done:
+                out.append(graph)
+                continue
+            stack.append((graph, True))
+            stack.extend((c, False) for c in reversed(graph.nodegraphs()))
+        return out
+
+    def _add_tree(self, tree: TreePlan) -> None:
+        self.trees[tree.key] = tree
+        self.order.append(tree.key)
+
+    # -- nodegraphs -------------------------------------------------------------------------------------------
+    def _plan_graph(self, graph: NodeGraph) -> None:
+        tree = TreePlan(key=graph.name_path, kind="group", name=graph.name_path, depth=graph.depth)
+        tree.props = element_props(graph)
+        tree.inputs = [self._socket(i) for i in graph.inputs()]
+        tree.outputs = [self._socket(o) for o in graph.outputs()]
+        members: list[Element] = [c for c in graph.children if isinstance(c, (Node, NodeGraph))]
+        self._plan_members(tree, members)
+        for out in graph.outputs():
+            self._link_port(tree, out, GROUP_OUTPUT, out.name)
+        self._add_tree(tree)
+
+    def _socket(self, port: Port) -> SocketPlan:
+        mtype = port.type
+        default = self._value(port) if "value" in port.attrs else None
+        return SocketPlan(port.name, mtype, socket_type(mtype), default, dict(port.attrs))
+
+    def _value(self, port: Port) -> Value | None:
+        text = port.attrs.get("value")
+        if text is None or is_property_only(port.type) or socket_type(port.type) is None:
+            return None
+        try:
+            return parse_value(port.type, text)
+        except MtlxValueError as exc:
+            self._issue(Severity.WARNING, f"value '{text}' ignored: {exc.message}", port)
+            return None
+
+    def _plan_members(self, tree: TreePlan, members: list[Element]) -> None:
+        for el in members:
+            if isinstance(el, NodeGraph):
+                node = NodePlan(el.name, "group", "nodegraph", group=el.name_path, props=element_props(el))
+                self._place(node, el)
+                tree.nodes.append(node)
+                for port in el.inputs():
+                    self._link_port(tree, port, el.name, port.name, node)
+            else:
+                tree.nodes.append(self._plan_node(tree, el))
+
+    def _place(self, node: NodePlan, el: Element) -> None:
+        x, y = el.attrs.get("xpos"), el.attrs.get("ypos")
+        if x is not None and y is not None:
+            try:
+                node.location = (float(x) * LOCATION_SCALE, -float(y) * LOCATION_SCALE)
+            except ValueError:
+                pass
+
+    # -- nodes ------------------------------------------------------------------------------------------------
+    def _plan_node(self, tree: TreePlan, el: Node) -> NodePlan:
+        nodedef = self.library.match(el)
+        props = element_props(el)
+        if nodedef is not None:
+            props["mtlx_nodedef"] = nodedef.name
+        node = NodePlan(el.name, "placeholder", el.category, props=props)
+        self._place(node, el)
+        recipe = recipe_for(nodedef) if nodedef is not None else None
+        if el.category in MATERIAL_CATEGORIES and recipe is not None:
+            node.kind = "output"
+        if recipe is not None:
+            node.kind = node.kind if node.kind == "output" else "recipe"
+            node.recipe = recipe
+            node.interface = port_types(nodedef)
+            if not recipe.exact:
+                self._issue(Severity.INFO, f"'{el.category}' maps to Blender approximately: {recipe.note}", el)
+        elif nodedef is not None and self.library.implementation_graph(nodedef) is not None:
+            node.kind = "group"
+            node.group = self._plan_definition(nodedef, el)
+        else:
+            node.group = self._plan_placeholder(el, nodedef)
+            node.label = f"UNSUPPORTED {el.category}"
+            self.unsupported.append({"category": el.category, "name_path": el.name_path})
+            reason = "no node definition matches it" if nodedef is None else "no Blender mapping exists"
+            self._issue(Severity.WARNING, f"'{el.category}' is not supported ({reason}); kept as a placeholder "
+                        "group with its data", el)
+        for port in el.inputs():
+            self._link_port(tree, port, el.name, port.name, node)
+        return node
+
+    def _plan_definition(self, nodedef: NodeDef, instance: Node) -> str:
+        """A node group built from the nodegraph implementing a nodedef, once per nodedef, recursively.
+
+        A nodedef with string or filename inputs gets one group per instance instead: Blender group sockets
+        can't carry strings, so each instance's file names are baked into its own copy.
+        """
+        per_instance = any(is_property_only(i.type) for i in nodedef.inputs())
+        key = f"mx/{nodedef.name}" + (f"/{instance.name_path}" if per_instance else "")
+        if key in self.trees or key in self._pending:
+            return key
+        self._pending.add(key)
+        self._instances.append(instance)
+        graph = self.library.implementation_graph(nodedef)
+        tree = TreePlan(key=key, kind="group", name=key, props={"mtlx_nodedef": nodedef.name,
+                                                                 "mtlx_definition": graph.name})
+        tree.inputs = [self._socket(i) for i in nodedef.inputs()]
+        tree.outputs = [self._socket(o) for o in nodedef.outputs()]
+        self._plan_members(tree, [c for c in graph.children if isinstance(c, (Node, NodeGraph))])
+        for out in graph.outputs():
+            self._link_port(tree, out, GROUP_OUTPUT, out.name)
+        self._instances.pop()
+        self._pending.discard(key)
+        self._add_tree(tree)  # after its own dependencies, which _plan_members added first
+        return key
+
+    def _plan_placeholder(self, el: Node, nodedef: NodeDef | None) -> str:
+        key = f"mx/unsupported/{nodedef.name if nodedef is not None else el.category + ':' + el.type}"
+        if key in self.trees:
+            return key
+        source = nodedef if nodedef is not None else el
+        outputs = source.outputs() or [Output("output", {"name": "out", "type": el.type})]
+        tree = TreePlan(key=key, kind="group", name=key,
+                        props={"mtlx_placeholder": el.category, "mtlx_nodedef": nodedef.name if nodedef else ""})
+        tree.inputs = [self._socket(i) for i in source.inputs()]
+        tree.outputs = [self._socket(o) for o in outputs]
+        self._add_tree(tree)
+        return key
+
+    # -- links ------------------------------------------------------------------------------------------------
+    def _link_port(self, tree: TreePlan, port: Port, to_node: str, to_port: str, node: NodePlan | None = None
+                   ) -> None:
+        """Turn one port's connection into a link, or its value into a node input value."""
+        try:
+            hop = self.resolver.step(port)
+        except MtlxError as exc:
+            self._issue(Severity.ERROR, exc.message, port)
+            return
+        if node is not None and is_property_only(port.type):
+            self._property_value(port, node)
+            return
+        if hop is None:
+            if node is not None and "value" in port.attrs:
+                value = self._value(port)
+                if value is not None:
+                    node.values[port.name] = (port.type, value)
+            return
+        target = hop.element
+        if isinstance(target, Node):
+            tree.links.append(LinkPlan(target.name, hop.output or self._default_output(target), to_node, to_port))
+        elif isinstance(target, Output) and isinstance(target.parent, NodeGraph):
+            tree.links.append(LinkPlan(target.parent.name, target.name, to_node, to_port))
+        elif isinstance(target, Input):
+            tree.links.append(LinkPlan(GROUP_INPUT, target.name, to_node, to_port))
+
+    def _property_value(self, port: Port, node: NodePlan) -> None:
+        """Strings and filenames can't be sockets: resolve them now (through interfaces and definition
+        instances) and record the value, with fileprefix applied and its colorspace, for the build hooks."""
+        source: Element = port
+        frame = len(self._instances)  # each interface hop leaves one definition instance outwards
+        while True:
+            try:
+                found = self.resolver.source(source)
+            except MtlxError as exc:
+                self._issue(Severity.ERROR, exc.message, port)
+                return
+            frame -= 1
+            if found.kind == "interface" and frame >= 0:
+                outer = self._instances[frame].input(found.element.name)
+                if outer is not None:
+                    source = outer
+                    continue
+            source = found.element  # a value, or the nodedef's default
+            break
+        value = resolved_filename(source) if source.type == "filename" else source.get("value")
+        if value is None:
+            return
+        record = {"type": port.type, "value": value}
+        colorspace = source.inherited("colorspace") or port.inherited("colorspace")
+        if colorspace:
+            record["colorspace"] = colorspace
+        node.props.setdefault("mtlx_strings", {})[port.name] = record
+
+    def _default_output(self, node: Node) -> str:
+        outs = node.outputs()
+        if outs:
+            return outs[0].name
+        nd = self.library.match(node)
+        return nd.outputs()[0].name if nd is not None and nd.outputs() else "out"
+
+    # -- the document scope: materials and loose document-level nodes ----------------------------------------
+    def _plan_document_scope(self) -> None:
+        doc_nodes = [n for n in self.doc.children if isinstance(n, Node)]
+        covered: set[int] = set()
+        for mat in [n for n in doc_nodes if n.category in MATERIAL_CATEGORIES]:
+            members = self._upstream_members(mat)
+            covered.update(id(m) for m in members)
+            tree = TreePlan(key=f"material:{mat.name}", kind="material", name=mat.name, props=element_props(mat))
+            self._plan_members(tree, members)
+            self._add_tree(tree)
+        loose = [n for n in doc_nodes if id(n) not in covered]
+        outputs = [o for o in self.doc.children if isinstance(o, Output)]
+        if loose or outputs:
+            stem = (self.doc.filename or "document").replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
+            tree = TreePlan(key=DOCUMENT_KEY, kind="group", name=f"{stem} (document)", props={"mtlx_document": 1})
+            graphs = [g for g in self.doc.nodegraphs() if not g.is_functional]
+            self._plan_members(tree, [*loose, *graphs])
+            tree.outputs = [self._socket(o) for o in outputs]
+            for out in outputs:
+                self._link_port(tree, out, GROUP_OUTPUT, out.name)
+            self._add_tree(tree)
+
+    def _upstream_members(self, start: Node) -> list[Element]:
+        """Document-level nodes and nodegraphs a material reads, in document order."""
+        seen: dict[int, Element] = {id(start): start}
+        stack: list[Element] = [start]
+        while stack:
+            el = stack.pop()
+            for port in el.inputs() if isinstance(el, (Node, NodeGraph)) else ():
+                try:
+                    hop = self.resolver.step(port)
+                except MtlxError:
+                    continue
+                if hop is None:
+                    continue
+                target = hop.element
+                owner = target if isinstance(target, Node) else target.parent
+                if isinstance(owner, (Node, NodeGraph)) and owner.parent is self.doc and id(owner) not in seen:
+                    seen[id(owner)] = owner
+                    stack.append(owner)
+        return [c for c in self.doc.children if id(c) in seen]
+
+    def _issue(self, severity: Severity, message: str, el: Element) -> None:
+        self.issues.append(Issue(severity, message, el.source_file, el.line, el.name_path))
+
+
+def plan_document(doc: Document, library: Library) -> ImportPlan:
+    return Planner(doc, library).plan()

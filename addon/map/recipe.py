@@ -1,0 +1,110 @@
+"""The declarative table: one Entry per MaterialX category, turning a nodedef into a Blender recipe.
+
+A Recipe is a tiny template graph of native Blender nodes: which nodes (with which RNA properties and fixed
+input values), how they link to each other, which Blender input sockets each MaterialX input feeds, and which
+Blender output socket each MaterialX output reads. A one-node recipe is built as that native node; a larger
+one is built once per nodedef as a node group (``mx/<nodedef>``) and instanced, so a MaterialX node is always
+exactly one Blender node and export can read it back.
+
+Sockets are named by identifier (``Value_001``, ``A_Color``), never by display name, because names repeat.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+from ...mtlx_core.model import NodeDef
+
+SocketRef = tuple[str, str]  # (node key inside the recipe, socket identifier)
+_EMPTY: Mapping = MappingProxyType({})
+
+
+@dataclass(frozen=True)
+class BNode:
+    """One native Blender node in a recipe."""
+
+    key: str
+    bl_idname: str
+    props: Mapping[str, Any] = field(default_factory=dict)  # RNA properties set before linking (operation, …)
+    defaults: Mapping[str, Any] = field(default_factory=dict)  # input socket identifier -> fixed default_value
+
+
+@dataclass(frozen=True)
+class Recipe:
+    nodes: tuple[BNode, ...]
+    inputs: Mapping[str, tuple[SocketRef, ...]]  # MaterialX input -> Blender input sockets it feeds
+    outputs: Mapping[str, SocketRef]  # MaterialX output -> Blender output socket
+    links: tuple[tuple[SocketRef, SocketRef], ...] = ()  # (from output, to input) inside the recipe
+    exact: bool = True  # False: Blender's node differs from MaterialX's by design (said in `note`)
+    note: str = ""
+    hook: str = ""  # name of a build hook (addon/build/hooks.py) for what a table can't say: image loading
+
+    @property
+    def is_single(self) -> bool:
+        return len(self.nodes) == 1 and all(len(v) == 1 for v in self.inputs.values())
+
+
+def single(bl_idname: str, inputs: Mapping[str, str], outputs: Mapping[str, str], props: Mapping[str, Any] = _EMPTY,
+           defaults: Mapping[str, Any] = _EMPTY, exact: bool = True, note: str = "", hook: str = "") -> Recipe:
+    """A recipe made of one native node: the common case."""
+    return Recipe(
+        nodes=(BNode("n", bl_idname, MappingProxyType(dict(props)), MappingProxyType(dict(defaults))),),
+        inputs=MappingProxyType({k: (("n", v),) for k, v in inputs.items()}),
+        outputs=MappingProxyType({k: ("n", v) for k, v in outputs.items()}),
+        exact=exact,
+        note=note,
+        hook=hook,
+    )
+
+
+@dataclass(frozen=True)
+class Entry:
+    """How one MaterialX category maps. ``recipe`` picks a Recipe for a given nodedef (or None: not mapped)."""
+
+    category: str
+    recipe: Callable[[NodeDef], Recipe | None]
+    doc: str = ""
+    family: str = ""
+    tags: frozenset[str] = field(default_factory=frozenset)
+
+
+def port_types(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
+    """A nodedef's input and output types by name, the usual key for choosing a recipe variant."""
+    return ({i.name: i.type for i in nd.inputs()}, {o.name: o.type for o in nd.outputs()})
+
+
+_TABLE: dict[str, Entry] = {}
+
+
+def register(*entries: Entry) -> None:
+    for entry in entries:
+        if entry.category in _TABLE:
+            raise ValueError(f"two mapping entries for category '{entry.category}'")
+        _TABLE[entry.category] = entry
+
+
+def table() -> Mapping[str, Entry]:
+    """The whole table, families loaded."""
+    _load_families()
+    return MappingProxyType(_TABLE)
+
+
+def recipe_for(nodedef: NodeDef) -> Recipe | None:
+    entry = table().get(nodedef.node)
+    return entry.recipe(nodedef) if entry is not None else None
+
+
+_loaded = False
+
+
+def _load_families() -> None:
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    from .families import load_all
+
+    load_all()

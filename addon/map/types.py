@@ -1,0 +1,80 @@
+"""MaterialX types as Blender sockets, and MaterialX values as socket defaults.
+
+Blender shader trees have Float, Int, Bool, Vector, Color and Shader sockets (see shared FACTS): strings,
+filenames and matrices can't be sockets, so those ports live in custom properties instead. Blender colours
+are RGBA and vectors are 3D: color3 gains alpha 1, vector2 gains z = 0; both are dropped again on export.
+color4/vector4 keep their 4th component only as a value (custom property), since Cycles links carry 3 floats.
+"""
+
+from __future__ import annotations
+
+from ...mtlx_core.values import CLOSURE_TYPES, STRING_TYPES, Value
+
+SOCKET_TYPES: dict[str, str] = {
+    "float": "NodeSocketFloat",
+    "integer": "NodeSocketInt",
+    "boolean": "NodeSocketBool",
+    "color3": "NodeSocketColor",
+    "color4": "NodeSocketColor",
+    "vector2": "NodeSocketVector",
+    "vector3": "NodeSocketVector",
+    "vector4": "NodeSocketVector",
+}
+SHADER_SOCKET = "NodeSocketShader"
+# Blender socket kind (socket.type) -> the MaterialX type it reads back as on export.
+MTLX_TYPE_OF_SOCKET: dict[str, str] = {
+    "VALUE": "float",
+    "INT": "integer",
+    "BOOLEAN": "boolean",
+    "RGBA": "color3",
+    "VECTOR": "vector3",
+    "SHADER": "surfaceshader",
+}
+
+
+def socket_type(mtlx_type: str) -> str | None:
+    """The interface socket type for a MaterialX type, or None when Blender can't hold it as a socket."""
+    if mtlx_type in SOCKET_TYPES:
+        return SOCKET_TYPES[mtlx_type]
+    if mtlx_type in CLOSURE_TYPES and mtlx_type not in ("multioutput", "none"):
+        return SHADER_SOCKET
+    return None
+
+
+def is_property_only(mtlx_type: str) -> bool:
+    """Ports Blender can't put on a socket: kept as custom properties so export gives them back."""
+    return mtlx_type in STRING_TYPES or mtlx_type.startswith("matrix") or mtlx_type.endswith("array")
+
+
+def to_socket_value(mtlx_type: str, value: Value) -> Value:
+    """A MaterialX value as a socket default_value (RGBA colours, 3D vectors)."""
+    if mtlx_type == "color3":
+        return (*value, 1.0)
+    if mtlx_type == "color4":
+        return tuple(value)
+    if mtlx_type == "vector2":
+        return (*value, 0.0)
+    if mtlx_type == "vector4":
+        return tuple(value[:3])
+    if mtlx_type == "integer":
+        return int(value)
+    if mtlx_type == "boolean":
+        return bool(value)
+    return value
+
+
+def from_socket_value(mtlx_type: str, value) -> Value:
+    """A socket default_value back as a MaterialX value of the given type."""
+    if mtlx_type == "color3":
+        return tuple(float(v) for v in tuple(value)[:3])
+    if mtlx_type == "color4":
+        return tuple(float(v) for v in tuple(value)[:4])
+    if mtlx_type == "vector2":
+        return tuple(float(v) for v in tuple(value)[:2])
+    if mtlx_type in ("vector3", "vector4"):
+        return tuple(float(v) for v in tuple(value)[:3])
+    if mtlx_type == "integer":
+        return int(value)
+    if mtlx_type == "boolean":
+        return bool(value)
+    return float(value)

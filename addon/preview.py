@@ -1,0 +1,55 @@
+"""Preview and measurement renders of imported data.
+
+A material renders on a lit sphere. A bare nodegraph renders on the exact-colour plane: its output feeds an
+Emission shader, so the EXR pixel is the graph's value (that is how tests compare Blender with `mtlx_core eval`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+
+from .render import RenderResult, emission_material, render, setup_recipe_scene
+
+
+def group_output_material(group, output_name: str | None = None):
+    """A material showing one output of a node group as Emission (colour, vector or float alike)."""
+    mat, emission = emission_material(f"preview {group.name}")
+    tree = mat.node_tree
+    node = tree.nodes.new("ShaderNodeGroup")
+    node.node_tree = group
+    outputs = [s for s in node.outputs if s.identifier != "__extend__"]
+    socket = next((s for s in outputs if s.name == output_name), None) if output_name else None
+    socket = socket or next((s for s in outputs if s.type != "SHADER"), None)
+    if socket is None:
+        raise ValueError(f"group '{group.name}' has no colour, vector or float output to show")
+    tree.links.new(socket, emission.inputs["Color"])
+    return mat
+
+
+def render_group_output(group, output_name: str | None = None, size: int = 32, path: str | None = None
+                        ) -> RenderResult:
+    scene = setup_recipe_scene(group_output_material(group, output_name), size=size)
+    return render(scene, path)
+
+
+def render_preview(result, path: str) -> str:
+    """Render what an import built: its first material on a sphere, else its first graph on a plane."""
+    target = Path(path).resolve()
+    if result.materials:
+        mat = next(iter(result.materials.values()))
+        scene = setup_recipe_scene(mat, size=256, samples=32, shape="SPHERE")
+    else:
+        graphs = [g for k, g in result.groups.items() if not k.startswith("mx/") and k != "__document__"]
+        if not graphs:
+            raise ValueError("nothing to render: the document has no material and no nodegraph")
+        scene = setup_recipe_scene(group_output_material(graphs[-1]), size=64)
+    if target.suffix.lower() == ".png":
+        scene.render.image_settings.file_format = "PNG"
+        scene.render.image_settings.color_depth = "8"
+        scene.render.filepath = str(target)
+        bpy.ops.render.render(write_still=True, scene=scene.name)
+    else:
+        render(scene, str(target))
+    return str(target)

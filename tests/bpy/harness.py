@@ -1,0 +1,63 @@
+"""Helpers for the bpy tests: load the extension package, import documents, render, and compare with eval.
+
+The package is loaded the way addon/cli.py loads it (as `mtlx_bridge`, from the repository root, no sys.path
+edits), so these tests exercise the same relative imports Blender uses.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def bridge():
+    spec = importlib.util.spec_from_file_location("mtlx_bridge_cli", ROOT / "addon" / "cli.py")
+    cli = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("mtlx_bridge_cli", cli)
+    spec.loader.exec_module(cli)
+    return cli.load_package()
+
+
+def reset_blender() -> None:
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+def import_text(text: str, name: str = "doc.mtlx", folder: str | None = None):
+    """Write a document to a temporary file, import it, return (report, build result)."""
+    bridge()
+    from mtlx_bridge.addon.importer import import_materialx
+
+    folder = folder or tempfile.mkdtemp(prefix="mtlx_test_")
+    path = Path(folder) / name
+    path.write_text(text)
+    return import_materialx(str(path))
+
+
+def one_node_document(category: str, node_type: str, inputs: dict[str, tuple[str, str]],
+                      nodedef: str | None = None, output: str = "out") -> str:
+    """A document with graph G holding one node `n` and an output G/out reading it."""
+    nd_attr = f' nodedef="{nodedef}"' if nodedef else ""
+    lines = [f'    <{category} name="n" type="{node_type}"{nd_attr}>']
+    for name, (mtype, value) in inputs.items():
+        lines.append(f'      <input name="{name}" type="{mtype}" value="{value}" />')
+    lines.append(f"    </{category}>")
+    out_attr = f' output="{output}"' if node_type == "multioutput" else ""
+    out_type = node_type
+    return (
+        '<?xml version="1.0"?>\n<materialx version="1.39">\n  <nodegraph name="G">\n'
+        + "\n".join(lines)
+        + f'\n    <output name="out" type="{out_type}" nodename="n"{out_attr} />\n  </nodegraph>\n</materialx>\n'
+    )
+
+
+def render_output(result, graph_key: str, output: str, size: int = 8):
+    """Render a group output through Emission with the exact-colour recipe; return the RenderResult."""
+    from mtlx_bridge.addon.preview import render_group_output
+
+    return render_group_output(result.groups[graph_key], output, size=size)
