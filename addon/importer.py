@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from .. import mtlx_core  # noqa: F401  (the core, imported relatively as the extension rules require)
+import contextlib
+from collections.abc import Iterator
+
+# The core is imported relatively, as Blender's extension rules require.
 from ..mtlx_core.errors import MtlxError, Severity
 from ..mtlx_core.library import load_library
 from ..mtlx_core.read import read_file
@@ -37,10 +40,27 @@ def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[I
         return report, None
     from .build.trees import build_plan
 
-    result = build_plan(plan)
+    with _rollback_on_failure():
+        result = build_plan(plan)
     report.warnings += result.warnings
     report.materials = [m.name for m in result.materials.values()]
     report.node_groups = [g.name for k, g in result.groups.items() if not k.startswith("mx/")]
     report.nodes = result.node_count
     report.max_depth = max((t.depth for t in plan.trees), default=0)
     return report, result
+
+
+@contextlib.contextmanager
+def _rollback_on_failure() -> Iterator[None]:
+    """If building fails half-way, remove what it created so the file is as it was before the import."""
+    import bpy
+
+    before = {coll: set(getattr(bpy.data, coll).keys()) for coll in ("node_groups", "materials", "images")}
+    try:
+        yield
+    except BaseException:
+        for coll, names in before.items():
+            data = getattr(bpy.data, coll)
+            for block in [b for b in data if b.name not in names]:
+                data.remove(block)
+        raise

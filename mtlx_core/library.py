@@ -20,13 +20,13 @@ import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from .model import Document, Implementation, Node, NodeDef, NodeGraph
+from .model import Document, Implementation, Input, Node, NodeDef, NodeGraph, Output
 from .read import read_file
 
 # Folders of a standard library root that hold definitions and nodegraph implementations. Code-generator
 # folders (genglsl, genosl, …) hold only target implementations and are skipped.
 STANDARD_FOLDERS = ("stdlib", "pbrlib", "bxdf", "lights", "nprlib", "cmlib")
-_CACHE_VERSION = "1"
+_CACHE_VERSION = "2"
 
 
 def _module_dir(name: str) -> Path | None:
@@ -107,11 +107,13 @@ class Library:
         self.nodedefs: dict[str, NodeDef] = {}
         self._by_category: dict[str, list[NodeDef]] = {}
         self._graphs: dict[str, NodeGraph] = {}
+        self._match_cache: dict[tuple, NodeDef | None] = {}
         for doc in documents:
             self.add_document(doc)
 
     def add_document(self, doc: Document, override: bool = False) -> None:
         """Index a document's nodedefs and functional graphs (and those of what it includes)."""
+        self._match_cache = {}
         for d in doc.all_documents():
             self.documents.append(d)
             for el in d.children:
@@ -136,6 +138,7 @@ class Library:
         view.nodedefs = dict(self.nodedefs)
         view._by_category = {k: list(v) for k, v in self._by_category.items()}
         view._graphs = dict(self._graphs)
+        view._match_cache = {}
         view.add_document(doc, override=True)
         return view
 
@@ -164,6 +167,17 @@ class Library:
         explicit = node.get("nodedef")
         if explicit:
             return self.nodedefs.get(explicit)
+        # Nodes of one signature always match the same nodedef; large documents repeat a few signatures.
+        key = (self.category_of(node), node.type, node.get("version"),
+               tuple((c.attrs.get("name"), c.attrs.get("type")) for c in node.children if isinstance(c, Input)),
+               tuple(c.attrs.get("name") for c in node.children if isinstance(c, Output)))
+        try:
+            return self._match_cache[key]
+        except KeyError:
+            found = self._match_cache[key] = self._match_uncached(node)
+            return found
+
+    def _match_uncached(self, node: Node) -> NodeDef | None:
         candidates = [nd for nd in self._by_category.get(self.category_of(node), []) if self._fits(node, nd)]
         if not candidates:
             return None

@@ -158,8 +158,7 @@ class TreeBuilder:
     def _native(tree, recipe: Recipe) -> BuiltNode:
         spec = recipe.nodes[0]
         node = tree.nodes.new(spec.bl_idname)
-        for prop, value in spec.props.items():
-            setattr(node, prop, value)
+        _set_props(node, spec.props)
         ins = _by_identifier(node.inputs)
         outs = _by_identifier(node.outputs)
         for ident, value in spec.defaults.items():
@@ -192,8 +191,7 @@ class TreeBuilder:
         for spec in recipe.nodes:
             node = group.nodes.new(spec.bl_idname)
             node.name = spec.key
-            for prop, value in spec.props.items():
-                setattr(node, prop, value)
+            _set_props(node, spec.props)
             ins = _by_identifier(node.inputs)
             for ident, value in spec.defaults.items():
                 ins[ident].default_value = value
@@ -219,6 +217,13 @@ class TreeBuilder:
         frame.label = "UNSUPPORTED: kept for export"
         group.nodes.new("NodeGroupInput").location = (-300, 0)
         group.nodes.new("NodeGroupOutput").location = (300, 0)
+
+
+def _set_props(node, props) -> None:
+    # Each RNA write updates the whole tree (shared FACTS); a read is cheap, so skip writes that change nothing.
+    for prop, value in props.items():
+        if getattr(node, prop) != value:
+            setattr(node, prop, value)
 
 
 def set_socket_value(sock, mtype: str, value) -> None:

@@ -10,6 +10,7 @@ because every bpy edit costs time proportional to the tree and to every tree tha
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import dataclass, field
 from typing import Any
@@ -177,10 +178,8 @@ class Planner:
     def _place(self, node: NodePlan, el: Element) -> None:
         x, y = el.attrs.get("xpos"), el.attrs.get("ypos")
         if x is not None and y is not None:
-            try:
+            with contextlib.suppress(ValueError):  # a bad xpos is only cosmetic: lay the node out instead
                 node.location = (float(x) * LOCATION_SCALE, -float(y) * LOCATION_SCALE)
-            except ValueError:
-                pass
 
     # -- nodes ------------------------------------------------------------------------------------------------
     def _plan_node(self, tree: TreePlan, el: Node) -> NodePlan:
