@@ -18,6 +18,7 @@ Formulas follow ``libraries/stdlib/genglsl`` (and genosl where GLSL is undefined
 * ``splitlr``/``splittb`` use ``aastep`` with a zero filter width (a single point has no footprint), which is a
   step: ``texcoord >= center`` selects the right/top value.
 * ``luminance``/``saturate`` use the ``lumacoeffs`` input (default: ACEScg), as the nodedef says.
+* ``cellnoise2d``/``cellnoise3d`` reproduce mx_noise.glsl bit for bit (uint32 hash, float32 final division).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .values import Value
+from .values import VECTOR_SIZES, Value
 
 
 class OpError(Exception):
@@ -37,13 +38,12 @@ class OpError(Exception):
 
 @dataclass(frozen=True)
 class Args:
-    """What an operator sees: input values by name, their types, the output type and the surface point."""
+    """What an operator sees: input values by name, their types, the output type and the output names."""
 
     values: dict[str, Value]
     types: dict[str, str]
     out: str
     outputs: tuple[str, ...] = ("out",)
-    at: tuple[float, float] | None = None
 
     def __getitem__(self, name: str) -> Value:
         try:
@@ -65,16 +65,13 @@ def _div(a: float, b: float) -> float:
         return math.copysign(math.inf, a) * math.copysign(1.0, b)
 
 
-def _floor(x: float) -> float:
-    return float(math.floor(x)) if math.isfinite(x) else x
+def _finite(f: Callable[[float], float]) -> Callable[[float], float]:
+    """A float-valued rounding function that passes inf and nan through instead of raising."""
+    return lambda x: float(f(x)) if math.isfinite(x) else x
 
 
-def _ceil(x: float) -> float:
-    return float(math.ceil(x)) if math.isfinite(x) else x
-
-
-def _round(x: float) -> float:
-    return math.copysign(_floor(abs(x) + 0.5), x) if math.isfinite(x) else x
+_floor, _ceil = _finite(math.floor), _finite(math.ceil)
+_round = _finite(lambda x: math.copysign(math.floor(abs(x) + 0.5), x))  # halves away from zero, as C round
 
 
 def _sign(x: float) -> float:
@@ -185,55 +182,46 @@ def _vecmat(v: tuple, m: tuple) -> tuple:
     return tuple(sum(v[i] * m[i * n + j] for i in range(n)) for j in range(n))
 
 
-def _determinant(m: tuple) -> float:
+def _gauss_jordan(m: tuple) -> tuple[float, tuple | None]:
+    """Determinant and inverse (None when singular) by Gauss-Jordan elimination with partial pivoting."""
     n = _dim(m)
-    rows = [list(m[i * n:(i + 1) * n]) for i in range(n)]
+    rows = [list(m[i * n:(i + 1) * n]) + [1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
     det = 1.0
-    for col in range(n):  # Gaussian elimination with partial pivoting
+    for col in range(n):
         pivot = max(range(col, n), key=lambda r: abs(rows[r][col]))
         if rows[pivot][col] == 0:
-            return 0.0
+            return 0.0, None
         if pivot != col:
             rows[col], rows[pivot] = rows[pivot], rows[col]
             det = -det
-        det *= rows[col][col]
-        for r in range(col + 1, n):
-            f = rows[r][col] / rows[col][col]
-            rows[r] = [x - f * y for x, y in zip(rows[r], rows[col], strict=True)]
-    return det
-
-
-def _inverse(m: tuple) -> tuple:
-    n = _dim(m)
-    rows = [list(m[i * n:(i + 1) * n]) + [1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
-    for col in range(n):  # Gauss-Jordan
-        pivot = max(range(col, n), key=lambda r: abs(rows[r][col]))
-        if rows[pivot][col] == 0:
-            raise OpError("the matrix is singular and has no inverse")
-        rows[col], rows[pivot] = rows[pivot], rows[col]
         p = rows[col][col]
+        det *= p
         rows[col] = [x / p for x in rows[col]]
         for r in range(n):
             if r != col and rows[r][col] != 0:
                 f = rows[r][col]
                 rows[r] = [x - f * y for x, y in zip(rows[r], rows[col], strict=True)]
-    return tuple(x for row in rows for x in row[n:])
+    return det, tuple(x for row in rows for x in row[n:])
+
+
+def _inverse(m: tuple) -> tuple:
+    inverse = _gauss_jordan(m)[1]
+    if inverse is None:
+        raise OpError("the matrix is singular and has no inverse")
+    return inverse
 
 
 def _is_matrix(type_name: str) -> bool:
     return type_name.startswith("matrix")
 
 
-def _multiply(a: Args) -> Value:
-    if _is_matrix(a.out) and _is_matrix(a.types.get("in2", "")):
-        return _matmul(a["in1"], a["in2"])
-    return ew(operator.mul, a["in1"], a["in2"])
-
-
-def _divide(a: Args) -> Value:
-    if _is_matrix(a.out) and _is_matrix(a.types.get("in2", "")):
-        return _matmul(a["in1"], _inverse(a["in2"]))
-    return ew(_div, a["in1"], a["in2"])
+def _matrix_or(per_channel: Callable[[float, float], float], matrices: Callable[[tuple, tuple], tuple]) -> Op:
+    """multiply/divide: a matrix product when both operands are matrices, else per channel."""
+    def op(a: Args) -> Value:
+        if _is_matrix(a.out) and _is_matrix(a.types.get("in2", "")):
+            return matrices(a["in1"], a["in2"])
+        return ew(per_channel, a["in1"], a["in2"])
+    return op
 
 
 def _transformmatrix(a: Args) -> Value:
@@ -245,20 +233,16 @@ def _transformmatrix(a: Args) -> Value:
 def _creatematrix(a: Args) -> Value:
     rows = [a[f"in{i}"] for i in range(1, 5) if f"in{i}" in a.values]
     if a.out == "matrix44" and len(rows[0]) == 3:
-        rows = [r + (1.0 if i == 3 else 0.0,) for i, r in enumerate(rows)]
+        rows = [(*r, 1.0 if i == 3 else 0.0) for i, r in enumerate(rows)]
     return tuple(x for r in rows for x in r)
 
 
 def _extract(a: Args) -> Value:
     v, i = a["in"], a["index"]
-    if _is_matrix(a.types.get("in", "")):
-        n = _dim(v)
-        if not 0 <= i < n:
-            raise OpError(f"extract index {i} is outside 0..{n - 1}")
-        return v[i * n:(i + 1) * n]
-    if not 0 <= i < len(v):
-        raise OpError(f"extract index {i} is outside 0..{len(v) - 1}")
-    return v[i]
+    n = _dim(v) if _is_matrix(a.types.get("in", "")) else len(v)
+    if not 0 <= i < n:
+        raise OpError(f"extract index {i} is outside 0..{n - 1}")
+    return v[i] if n == len(v) else v[i * n:(i + 1) * n]  # a matrix gives its row i
 
 
 def _rotate2d(a: Args) -> Value:
@@ -275,17 +259,14 @@ def _rotate3d(a: Args) -> Value:
 
 
 def _place2d(a: Args) -> Value:
-    tc, pivot, scale, offset = a["texcoord"], a["pivot"], a["scale"], a["offset"]
-    rot = a["rotate"]
-
-    def rotate(v: tuple) -> tuple:
-        return _rotate2d(Args({"in": v, "amount": rot}, {}, "vector2"))  # type: ignore[return-value]
-    centered = ew(operator.sub, tc, pivot)
-    if a["operationorder"] == 0:  # SRT
-        out = ew(operator.sub, rotate(ew(_div, centered, scale)), offset)
-    else:  # TRS
-        out = ew(_div, rotate(ew(operator.sub, centered, offset)), scale)
-    return ew(operator.add, out, pivot)
+    def rotate(v: Value) -> Value:
+        return _rotate2d(Args({"in": v, "amount": a["rotate"]}, {}, "vector2"))
+    centered = ew(operator.sub, a["texcoord"], a["pivot"])
+    if a["operationorder"] == 0:  # SRT: -pivot, scale, rotate, translate, +pivot
+        out = ew(operator.sub, rotate(ew(_div, centered, a["scale"])), a["offset"])
+    else:  # TRS: -pivot, translate, rotate, scale, +pivot
+        out = ew(_div, rotate(ew(operator.sub, centered, a["offset"])), a["scale"])
+    return ew(operator.add, out, a["pivot"])
 
 
 # -- colour -------------------------------------------------------------------------------------------------
@@ -327,13 +308,11 @@ def _rgb(f: Callable[[tuple], tuple]) -> Op:
 def _luminance(a: Args) -> Value:
     c = a["in"]
     y = _dot(c[:3], a["lumacoeffs"])
-    return (y, y, y) + c[3:]
+    return (y, y, y, *c[3:])
 
 
 def _saturate(a: Args) -> Value:
-    c = a["in"]
-    y = _dot(c[:3], a["lumacoeffs"])
-    return ew(_mix, (y, y, y) + c[3:], c, a["amount"])
+    return ew(_mix, _luminance(a), a["in"], a["amount"])
 
 
 def _hsvadjust(a: Args) -> Value:
@@ -352,28 +331,12 @@ def _range(a: Args) -> Value:
 
 
 # -- compositing --------------------------------------------------------------------------------------------
-def _blend(f: Callable[[float, float], float]) -> Op:
-    """plus/minus/…: ``mix*f(fg, bg) + (1-mix)*bg`` per channel."""
-    return lambda a: ew(lambda fg, bg: a["mix"] * f(fg, bg) + (1.0 - a["mix"]) * bg, a["fg"], a["bg"])
-
-
-def _burn(fg: float, bg: float) -> float:
-    return 1.0 - (1.0 - bg) / fg
-
-
-def _burn_mix(a: Args) -> Value:
-    m = a["mix"]
-    return ew(lambda fg, bg: 0.0 if abs(fg) < 1e-8 else m * _burn(fg, bg) + (1.0 - m) * bg, a["fg"], a["bg"])
-
-
-def _dodge_mix(a: Args) -> Value:
-    m = a["mix"]
-    return ew(lambda fg, bg: 0.0 if abs(1.0 - fg) < 1e-8 else m * (bg / (1.0 - fg)) + (1.0 - m) * bg,
-              a["fg"], a["bg"])
-
-
-def _overlay(fg: float, bg: float) -> float:
-    return 2.0 * fg * bg if bg < 0.5 else 1.0 - 2.0 * (1.0 - fg) * (1.0 - bg)
+def _blend(f: Callable[[float, float], float | None]) -> Op:
+    """plus/minus/…: ``mix*f(fg, bg) + (1-mix)*bg`` per channel; f returns None where burn/dodge give 0."""
+    def channel(m: float, fg: float, bg: float) -> float:
+        r = f(fg, bg)
+        return 0.0 if r is None else m * r + (1.0 - m) * bg
+    return lambda a: ew(lambda fg, bg: channel(a["mix"], fg, bg), a["fg"], a["bg"])
 
 
 def _merge(f: Callable[[tuple, tuple], tuple]) -> Op:
@@ -397,8 +360,6 @@ def _disjointover(fg: tuple, bg: tuple) -> tuple:
 def convert_value(value: Value, to_type: str) -> Value:
     """MaterialX's unambiguous conversions: scalar to N channels by copying; N to M channels by dropping or
     padding (a missing 3rd channel is 0, a missing 4th is 1); boolean/integer to float, integer <-> boolean."""
-    from .values import VECTOR_SIZES
-
     if to_type == "boolean":
         return bool(value)
     if to_type == "integer":
@@ -427,17 +388,12 @@ def _separate(a: Args) -> dict[str, Value]:
 _U32 = 0xFFFFFFFF
 
 
-def _rotl32(x: int, k: int) -> int:
-    return ((x << k) | (x >> (32 - k))) & _U32
-
-
-def _bjfinal(a: int, b: int, c: int) -> int:
-    for x, y, z, k in ((2, 1, 0, 14), (0, 2, 1, 11), (1, 0, 2, 25), (2, 1, 0, 16), (0, 2, 1, 4), (1, 0, 2, 14),
-                       (2, 1, 0, 24)):
-        v = [a, b, c]
-        v[x] = ((v[x] ^ v[y]) - _rotl32(v[y], k)) & _U32
-        a, b, c = v
-    return c
+def _bjfinal(v: list[int]) -> int:
+    # mx_bjfinal on (a, b, c) = v: each step is "v[x] ^= v[y]; v[x] -= rotl32(v[y], k)", in its order.
+    for x, y, k in ((2, 1, 14), (0, 2, 11), (1, 0, 25), (2, 1, 16), (0, 2, 4), (1, 0, 14), (2, 1, 24)):
+        rotated = ((v[y] << k) | (v[y] >> (32 - k))) & _U32
+        v[x] = ((v[x] ^ v[y]) - rotated) & _U32
+    return v[2]
 
 
 def _f32(x: float) -> float:
@@ -447,68 +403,23 @@ def _f32(x: float) -> float:
 def cell_noise(coords: tuple[float, ...]) -> float:
     """mx_cell_noise_float for 2 or 3 coordinates; the final int -> float division is rounded as float32."""
     seed = (0xDEADBEEF + (len(coords) << 2) + 13) & _U32
-    abc = [seed, seed, seed]
-    for i, x in enumerate(coords):
-        abc[i] = (abc[i] + (math.floor(x) & _U32)) & _U32
-    bits = _bjfinal(*abc)
+    bits = _bjfinal([(seed + (math.floor(x) & _U32)) & _U32 for x in coords] + [seed] * (3 - len(coords)))
     return _f32(_f32(float(bits)) / _f32(float(_U32)))
-
-
-# -- geometry at a surface point (see evaluate.py for the chosen surface) -----------------------------------
-def _needs_at(a: Args) -> tuple[float, float]:
-    if a.at is None:
-        raise OpError("varies over the surface; evaluate at a surface point (--at U,V)")
-    return a.at
-
-
-def _texcoord(a: Args) -> Value:
-    u, v = _needs_at(a)
-    return (u, v) if a.out == "vector2" else (u, v, 0.0)
-
-
-def _fixed(value: tuple) -> Op:
-    def op(a: Args) -> Value:
-        _needs_at(a)
-        return value
-    return op
-
-
-def _position(a: Args) -> Value:
-    u, v = _needs_at(a)
-    return (u, v, 0.0)
-
-
-def _geomcolor(a: Args) -> Value:
-    _needs_at(a)
-    return 1.0 if a.out == "float" else (1.0,) * (3 if a.out == "color3" else 4)
-
-
-def _geompropvalue(a: Args) -> Value:
-    _needs_at(a)
-    return a["default"]  # the surface carries no custom geometric properties
-
-
-def _pass(name: str) -> Op:
-    return lambda a: a[name]
-
-
-def _cmp(f: Callable[[Value, Value], bool]) -> Op:
-    return lambda a: f(a["value1"], a["value2"])
 
 
 OPS: dict[str, Op] = {
     # math
     "add": _binary(operator.add),
     "subtract": _binary(operator.sub),
-    "multiply": _multiply,
-    "divide": _divide,
+    "multiply": _matrix_or(operator.mul, _matmul),
+    "divide": _matrix_or(_div, lambda m1, m2: _matmul(m1, _inverse(m2))),
     "modulo": _binary(_mod),
     "fract": _unary(lambda x: x - _floor(x)),
     "invert": lambda a: ew(operator.sub, a["amount"], a["in"]),
     "absval": _unary(abs),
     "sign": _unary(_sign),
-    "floor": lambda a: int(math.floor(a["in"])) if a.out == "integer" else ew(_floor, a["in"]),
-    "ceil": lambda a: int(math.ceil(a["in"])) if a.out == "integer" else ew(_ceil, a["in"]),
+    "floor": lambda a: math.floor(a["in"]) if a.out == "integer" else ew(_floor, a["in"]),
+    "ceil": lambda a: math.ceil(a["in"]) if a.out == "integer" else ew(_ceil, a["in"]),
     "round": lambda a: int(_round(a["in"])) if a.out == "integer" else ew(_round, a["in"]),
     "power": _binary(_pow),
     "safepower": _binary(lambda x, y: _sign(x) * _pow(abs(x), y)),
@@ -524,22 +435,22 @@ OPS: dict[str, Op] = {
     "clamp": lambda a: ew(lambda x, lo, hi: min(max(x, lo), hi), a["in"], a["low"], a["high"]),
     "min": _binary(min),
     "max": _binary(max),
-    "normalize": _unary(_normalize),
+    "normalize": lambda a: _normalize(a["in"]),
     "magnitude": lambda a: _length(a["in"]),
     "distance": lambda a: _length(ew(operator.sub, a["in1"], a["in2"])),
     "dotproduct": lambda a: _dot(a["in1"], a["in2"]),
     "crossproduct": lambda a: _cross(a["in1"], a["in2"]),
     "transformmatrix": _transformmatrix,
     "transpose": lambda a: _transpose(a["in"]),
-    "determinant": lambda a: _determinant(a["in"]),
+    "determinant": lambda a: _gauss_jordan(a["in"])[0],
     "invertmatrix": lambda a: _inverse(a["in"]),
     "creatematrix": _creatematrix,
     "rotate2d": _rotate2d,
     "rotate3d": _rotate3d,
     "place2d": _place2d,
     "trianglewave": lambda a: 0.5 - abs(_mod(abs(a["in"]), 1.0) - 0.5),
-    "dot": _pass("in"),
-    "constant": _pass("value"),
+    "dot": lambda a: a["in"],
+    "constant": lambda a: a["value"],
     # adjustment
     "remap": lambda a: ew(_remap, a["in"], a["inlow"], a["inhigh"], a["outlow"], a["outhigh"]),
     "range": _range,
@@ -556,24 +467,24 @@ OPS: dict[str, Op] = {
     "minus": _blend(lambda f, b: b - f),
     "difference": _blend(lambda f, b: abs(b - f)),
     "screen": _blend(lambda f, b: 1.0 - (1.0 - f) * (1.0 - b)),
-    "overlay": _blend(_overlay),
-    "burn": _burn_mix,
-    "dodge": _dodge_mix,
+    "overlay": _blend(lambda f, b: 2.0 * f * b if b < 0.5 else 1.0 - 2.0 * (1.0 - f) * (1.0 - b)),
+    "burn": _blend(lambda f, b: None if abs(f) < 1e-8 else 1.0 - (1.0 - b) / f),  # M_FLOAT_EPS guards
+    "dodge": _blend(lambda f, b: None if abs(1.0 - f) < 1e-8 else b / (1.0 - f)),
     "premult": lambda a: tuple(c * a["in"][3] for c in a["in"][:3]) + a["in"][3:],
     "unpremult": lambda a: tuple(_div(c, a["in"][3]) for c in a["in"][:3]) + a["in"][3:],
     "over": _merge(lambda f, b: tuple(x + y * (1.0 - f[3]) for x, y in zip(f, b, strict=True))),
     "disjointover": _merge(_disjointover),
     "in": _merge(lambda f, b: tuple(x * b[3] for x in f)),
     "mask": _merge(lambda f, b: tuple(y * f[3] for y in b)),
-    "matte": _merge(lambda f, b: tuple(x * f[3] + y * (1.0 - f[3]) for x, y in zip(f[:3], b[:3], strict=True))
-                    + (f[3] + b[3] * (1.0 - f[3]),)),
+    "matte": _merge(lambda f, b: (*(x * f[3] + y * (1.0 - f[3]) for x, y in zip(f[:3], b[:3], strict=True)),
+                                  f[3] + b[3] * (1.0 - f[3]))),
     "out": _merge(lambda f, b: tuple(x * (1.0 - b[3]) for x in f)),
     "inside": lambda a: ew(lambda x: x * a["mask"], a["in"]),
     "outside": lambda a: ew(lambda x: x * (1.0 - a["mask"]), a["in"]),
     # conditional, when no selector applies (the boolean-output variants)
-    "ifgreater": _cmp(operator.gt),
-    "ifgreatereq": _cmp(operator.ge),
-    "ifequal": _cmp(operator.eq),
+    "ifgreater": lambda a: a["value1"] > a["value2"],
+    "ifgreatereq": lambda a: a["value1"] >= a["value2"],
+    "ifequal": lambda a: a["value1"] == a["value2"],
     # logic
     "and": lambda a: bool(a["in1"]) and bool(a["in2"]),
     "or": lambda a: bool(a["in1"]) or bool(a["in2"]),
@@ -598,20 +509,7 @@ OPS: dict[str, Op] = {
                           min(max(a["texcoord"][1], 0.0), 1.0)),
     "cellnoise2d": lambda a: cell_noise(a["texcoord"]),
     "cellnoise3d": lambda a: cell_noise(a["position"]),
-    "texcoord": _texcoord,
-    "position": _position,
-    "normal": _fixed((0.0, 0.0, 1.0)),
-    "tangent": _fixed((1.0, 0.0, 0.0)),
-    "bitangent": _fixed((0.0, 1.0, 0.0)),
-    "geomcolor": _geomcolor,
-    "geompropvalue": _geompropvalue,
-    "geompropvalueuniform": _geompropvalue,
 }
-
-
-def _switch_pick(v: dict[str, Value]) -> str:
-    # "the output comes from input floor(which)+1, clamped to the 1-10 range"
-    return f"in{min(max(int(math.floor(v['which'])), 0), 9) + 1}"
 
 
 # Conditionals evaluate their selector inputs first and then only the branch they pass through, so an image in
@@ -620,19 +518,6 @@ SELECTORS: dict[str, tuple[tuple[str, ...], Callable[[dict[str, Value]], bool | 
     "ifgreater": (("value1", "value2"), lambda v: v["value1"] > v["value2"]),
     "ifgreatereq": (("value1", "value2"), lambda v: v["value1"] >= v["value2"]),
     "ifequal": (("value1", "value2"), lambda v: v["value1"] == v["value2"]),
-    "switch": (("which",), _switch_pick),
-}
-
-# Categories that can't be computed as a constant, with the reason the error gives.
-NOT_CONSTANT: dict[str, str] = {
-    **dict.fromkeys(("image", "tiledimage", "latlongimage", "triplanarprojection", "hextiledimage",
-                     "hextilednormalmap"), "reads a texture file"),
-    **dict.fromkeys(("noise2d", "noise3d", "fractal2d", "fractal3d", "worleynoise2d", "worleynoise3d",
-                     "unifiednoise2d", "unifiednoise3d", "flake2d", "flake3d"),
-                    "is a Perlin/Worley noise, not reproduced here bit-exactly (MaterialX computes it in float32)"),
-    **dict.fromkeys(("frame", "time"), "depends on the host application's frame and time"),
-    **dict.fromkeys(("heighttonormal", "bump", "normalmap", "blur"), "needs screen-space derivatives or a "
-                    "neighbourhood of the surface"),
-    **dict.fromkeys(("transformpoint", "transformvector", "transformnormal"), "needs the renderer's space "
-                    "transforms"),
+    # "the output comes from input floor(which)+1, clamped to the 1-10 range"
+    "switch": (("which",), lambda v: f"in{min(max(math.floor(v['which']), 0), 9) + 1}"),
 }

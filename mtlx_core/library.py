@@ -26,7 +26,7 @@ from .read import read_file
 # Folders of a standard library root that hold definitions and nodegraph implementations. Code-generator
 # folders (genglsl, genosl, …) hold only target implementations and are skipped.
 STANDARD_FOLDERS = ("stdlib", "pbrlib", "bxdf", "lights", "nprlib", "cmlib")
-_CACHE_VERSION = "2"
+_CACHE_VERSION = "3"
 
 
 def _module_dir(name: str) -> Path | None:
@@ -108,6 +108,7 @@ class Library:
         self._by_category: dict[str, list[NodeDef]] = {}
         self._graphs: dict[str, NodeGraph] = {}
         self._match_cache: dict[tuple, NodeDef | None] = {}
+        self._namespaced = False  # does any nodedef category carry a namespace prefix?
         for doc in documents:
             self.add_document(doc)
 
@@ -120,6 +121,7 @@ class Library:
                 if isinstance(el, NodeDef):
                     if override or el.name not in self.nodedefs:
                         self.nodedefs[el.name] = el
+                        self._namespaced = self._namespaced or ":" in el.qualified_node
                         self._by_category.setdefault(el.qualified_node, []).append(el)
                         if override:
                             self._by_category[el.qualified_node].sort(key=lambda n: n is not el)
@@ -139,6 +141,7 @@ class Library:
         view._by_category = {k: list(v) for k, v in self._by_category.items()}
         view._graphs = dict(self._graphs)
         view._match_cache = {}
+        view._namespaced = self._namespaced
         view.add_document(doc, override=True)
         return view
 
@@ -154,7 +157,8 @@ class Library:
 
     def category_of(self, node: Node) -> str:
         """The category to look up: a namespace inherited from an enclosing graph qualifies the tag."""
-        if ":" in node.tag:
+        # Walking up for a namespace costs the nesting depth; skip it when no definition is namespaced.
+        if ":" in node.tag or not self._namespaced:
             return node.tag
         ns = node.parent.inherited("namespace") if node.parent is not None else None
         if ns and f"{ns}:{node.tag}" in self._by_category:

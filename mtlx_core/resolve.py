@@ -51,8 +51,8 @@ class Source:
     """Where a chain of connections ends.
 
     kind: ``node`` (a node's output), ``value`` (a port with a literal value), ``unconnected`` (a port with neither
-    connection nor value: the nodedef default applies), or ``interface`` (an input of a functional graph's
-    nodedef: the node instance decides).
+    connection nor value: the nodedef default applies), ``interface`` (an input of a functional graph's
+    nodedef: the node instance decides), or ``graph_input`` (see ``Resolver.source``'s ``stop_at``).
     """
 
     kind: str
@@ -177,8 +177,12 @@ class Resolver:
         return MtlxReferenceError(message, port.source_file, port.line, port.name_path)
 
     # -- the whole chain --------------------------------------------------------------------------------------
-    def source(self, port: Port) -> Source:
-        """Follow a port's connections, across any number of graph boundaries, to a real source."""
+    def source(self, port: Port, stop_at: NodeGraph | None = None) -> Source:
+        """Follow a port's connections, across any number of graph boundaries, to a real source.
+
+        ``stop_at``: a functional graph being evaluated for one node instance; its own declared inputs end the
+        chain as kind ``graph_input``, because the instance may override them.
+        """
         seen: set[int] = set()
         current: Port = port
         while True:
@@ -194,6 +198,8 @@ class Resolver:
                 return Source("node", target, hop.output)
             if isinstance(target.parent, NodeDef):
                 return Source("interface", target)
+            if stop_at is not None and isinstance(target, Input) and target.parent is stop_at:
+                return Source("graph_input", target)
             current = target  # a graph output or a graph interface input: keep following
 
 
