@@ -26,7 +26,7 @@ from .read import read_file
 # Folders of a standard library root that hold definitions and nodegraph implementations. Code-generator
 # folders (genglsl, genosl, …) hold only target implementations and are skipped.
 STANDARD_FOLDERS = ("stdlib", "pbrlib", "bxdf", "lights", "nprlib", "cmlib")
-_CACHE_VERSION = "3"
+_CACHE_VERSION = "5"
 
 
 def _module_dir(name: str) -> Path | None:
@@ -107,6 +107,8 @@ class Library:
         self.nodedefs: dict[str, NodeDef] = {}
         self._by_category: dict[str, list[NodeDef]] = {}
         self._graphs: dict[str, NodeGraph] = {}
+        # graph name -> nodedef names, the reverse of _graphs (names, not ids: the library is pickled)
+        self._graph_nodedefs: dict[str, list[str]] = {}
         self._match_cache: dict[tuple, NodeDef | None] = {}
         self._namespaced = False  # does any nodedef category carry a namespace prefix?
         for doc in documents:
@@ -132,6 +134,7 @@ class Library:
                     graph = d.child(el.get("nodegraph") or "")
                     if isinstance(graph, NodeGraph) and (override or el.get("nodedef") not in self._graphs):
                         self._graphs[el.get("nodedef") or ""] = graph
+                        self._graph_nodedefs.setdefault(graph.name, []).append(el.get("nodedef") or "")
 
     def with_document(self, doc: Document) -> Library:
         """A view that adds a document's own definitions, which win over the library's."""
@@ -140,6 +143,7 @@ class Library:
         view.nodedefs = dict(self.nodedefs)
         view._by_category = {k: list(v) for k, v in self._by_category.items()}
         view._graphs = dict(self._graphs)
+        view._graph_nodedefs = {k: list(v) for k, v in self._graph_nodedefs.items()}
         view._match_cache = {}
         view._namespaced = self._namespaced
         view.add_document(doc, override=True)
@@ -160,7 +164,7 @@ class Library:
         # Walking up for a namespace costs the nesting depth; skip it when no definition is namespaced.
         if ":" in node.tag or not self._namespaced:
             return node.tag
-        ns = node.parent.inherited("namespace") if node.parent is not None else None
+        ns = node.inherited("namespace")
         if ns and f"{ns}:{node.tag}" in self._by_category:
             return f"{ns}:{node.tag}"
         return node.tag
@@ -195,8 +199,7 @@ class Library:
                 return nd
         return candidates[0]
 
-    @staticmethod
-    def _fits(node: Node, nd: NodeDef) -> bool:
+    def _fits(self, node: Node, nd: NodeDef) -> bool:
         outputs = nd.outputs()
         node_type = node.type
         if node_type == "multioutput" or (not node_type and len(outputs) > 1):
@@ -205,10 +208,40 @@ class Library:
         elif not outputs or (node_type and outputs[0].type != node_type):
             return False
         for inp in node.inputs():
-            nd_input = nd.input(inp.name)
+            nd_input = self.nodedef_input(nd, inp.name)
             if nd_input is None or (inp.type and nd_input.type != inp.type):
                 return False
         return True
+
+    def nodedef_input(self, nd: NodeDef, name: str) -> Input | None:
+        """An input of a nodedef, looked up through its ``inherit=`` chain (versioned definitions use it)."""
+        seen: set[str] = set()
+        current: NodeDef | None = nd
+        while current is not None and current.name not in seen:
+            found = current.input(name)
+            if found is not None:
+                return found
+            seen.add(current.name)
+            current = self.nodedefs.get(current.get("inherit") or "")
+        return None
+
+    def nodedef_for_graph(self, graph: NodeGraph) -> NodeDef | None:
+        """The nodedef a functional graph implements, whether it says ``nodedef=`` or an ``<implementation
+        nodegraph=...>`` element links them (as bxdf/standard_surface.mtlx does)."""
+        if graph.nodedef_name:
+            return self.nodedefs.get(graph.nodedef_name)
+        linked = [self.nodedefs[n] for n in self._graph_nodedefs.get(graph.name, ()) if n in self.nodedefs]
+        # Versions of one node may share a graph (standard_surface 1.0.0 and 1.0.1); the most derived nodedef
+        # declares every input the graph can use.
+        return max(linked, key=self._inherit_depth, default=None)
+
+    def _inherit_depth(self, nd: NodeDef) -> int:
+        depth, seen = 0, {nd.name}
+        while nd.get("inherit") and nd.get("inherit") in self.nodedefs and nd.get("inherit") not in seen:
+            nd = self.nodedefs[nd.get("inherit")]
+            seen.add(nd.name)
+            depth += 1
+        return depth
 
 
 _memory_cache: dict[tuple, Library] = {}

@@ -120,7 +120,7 @@ class Resolver:
             return own
         nodedef = self.nodedef_of_graph(graph)
         if nodedef is not None:
-            nd_input = nodedef.input(name)
+            nd_input = self.library.nodedef_input(nodedef, name) if self.library else nodedef.input(name)
             if nd_input is not None:
                 return nd_input
         raise self._dangling(port, f"interfacename '{name}': nodegraph '{graph.name}' has no input '{name}'")
@@ -162,15 +162,13 @@ class Resolver:
 
     def nodedef_of_graph(self, graph: NodeGraph) -> NodeDef | None:
         name = graph.nodedef_name
-        if not name:
-            return None
-        doc = graph.document
-        found = doc.find(name) if doc is not None else None
-        if isinstance(found, NodeDef):
-            return found
-        if self.library is not None:
-            return self.library.nodedefs.get(name)
-        return None
+        if name:
+            doc = graph.document
+            found = doc.find(name) if doc is not None else None
+            if isinstance(found, NodeDef):
+                return found
+        # Also finds graphs linked only by an <implementation nodegraph=...> element.
+        return self.library.nodedef_for_graph(graph) if self.library is not None else None
 
     @staticmethod
     def _dangling(port: Port, message: str) -> MtlxReferenceError:

@@ -7,8 +7,8 @@ connected components are the cycles. Everything is iterative and linear, so docu
 deep or holding tens of thousands of nodes validate quickly.
 
 Included documents are context only: their definitions, nodes and graphs are visible to the main document, but a
-problem inside an included file is that file's own business. Only include-level problems (an include that was not
-loaded, definitions it brings that the document shadows) are reported, at the ``<xi:include>``.
+problem inside an included file is that file's own business. Only include-level problems are reported: an include
+that was not loaded, and names an include brings that clash with the document's or an earlier include's.
 
 Issue codes (stable, for tools and tests):
 
@@ -23,14 +23,13 @@ dangling-nodedef         error     ``nodedef=`` of a node, functional graph or i
                                    (a warning in documents older than 1.39: MaterialX's upgrade renames those)
 type-mismatch            error     a port's type differs from the type of what it reads
 cycle                    error     an element depends on itself, possibly through nested graph boundaries
-duplicate-name           error     two children of one element share a name
+duplicate-name           error     two children of one element share a name (after includes are merged too)
 missing-attribute        error     a required attribute (name, type, node, nodedef, href) is absent
 bad-value                error     a value string does not parse as the port's type
 no-nodedef               warning   no nodedef matches a node (only when a library is given)
 unknown-element          warning   an element kind MaterialX does not define in that place (kept, not dropped)
 invalid-name             warning   a name with characters MaterialX's ``isValidName`` refuses
 include-not-loaded       error     an ``<xi:include>`` whose document is not loaded
-include-shadowed         warning   top-level elements of an included file that an earlier name hides
 unused-input             info      an interface input of a compound nodegraph that nothing inside reads
 =======================  ========  ==============================================================================
 """
@@ -50,7 +49,6 @@ from .model import (
     Node,
     NodeDef,
     NodeGraph,
-    Output,
     Port,
     Token,
     is_unknown_kind,
@@ -101,6 +99,8 @@ class _Validator:
         self.interface_inputs: list[Input] = []
         self.includes: list[Include] = []
         self.graph_nodedefs: dict[int, NodeDef | None] = {}
+        self.value_problems: dict[tuple[str, str], str | None] = {}
+        self.valid_names: set[str] = set()
         # Graphs made functional by an <implementation nodegraph=...> rather than their own nodedef= attribute.
         self.implemented: dict[str, str] = {}
         for d in doc.all_documents():
@@ -159,9 +159,12 @@ class _Validator:
         if name is None:
             self._report(el, ERROR, "missing-attribute", f"<{el.tag}> has no name", index)
             return
-        if not _VALID_NAME_RE.match(name):
-            self._report(el, WARNING, "invalid-name",
-                         f"name '{name}' has characters MaterialX refuses (letters, digits and '_' only)", index)
+        if name not in self.valid_names:
+            if _VALID_NAME_RE.match(name):
+                self.valid_names.add(name)
+            else:
+                self._report(el, WARNING, "invalid-name", f"name '{name}' has characters MaterialX refuses "
+                             "(letters, digits, '_' and the namespace separator ':' only)", index)
         parent = el.parent
         first = parent.child(name) if parent is not None else el
         if first is not None and first is not el:
@@ -172,6 +175,7 @@ class _Validator:
     def _check_node(self, node: Node, index: int) -> None:
         if not node.attrs.get("type"):
             self._report(node, ERROR, "missing-attribute", f"node '{node.name}' has no type", index)
+            return  # matching needs the type; the missing attribute is the one issue
         if self.defs is None:
             return
         explicit = node.attrs.get("nodedef")
@@ -214,12 +218,29 @@ class _Validator:
         if key not in self.graph_nodedefs:
             found = self.resolver.nodedef_of_graph(graph)
             if found is None and graph.name in self.implemented and isinstance(graph.parent, Document):
-                name = self.implemented[graph.name]
-                found = self.defs.nodedefs.get(name) if self.defs is not None else None
-                local = self.doc.find(name)
-                found = local if isinstance(local, NodeDef) else found
+                found = self._nodedef_named(self.implemented[graph.name])
             self.graph_nodedefs[key] = found
         return self.graph_nodedefs[key]
+
+    def _nodedef_named(self, name: str) -> NodeDef | None:
+        local = self.doc.find(name)
+        if isinstance(local, NodeDef):
+            return local
+        return self.defs.nodedefs.get(name) if self.defs is not None else None
+
+    def _nodedef_port(self, nodedef: NodeDef, name: str, output: bool = False) -> Port | None:
+        """A nodedef's input or output, following ``inherit=`` (ND_standard_surface_surfaceshader declares only
+        what it changes and inherits the rest from ND_standard_surface_surfaceshader_100)."""
+        seen: set[int] = set()
+        current: NodeDef | None = nodedef
+        while current is not None and id(current) not in seen:
+            seen.add(id(current))
+            port = current.output_port(name) if output else current.input(name)
+            if port is not None:
+                return port
+            parent = current.attrs.get("inherit")
+            current = self._nodedef_named(parent) if parent else None
+        return None
 
     def _is_functional(self, graph: NodeGraph) -> bool:
         return graph.is_functional or (graph.name in self.implemented and isinstance(graph.parent, Document))
@@ -234,7 +255,7 @@ class _Validator:
             self._check_value(port, port_type, index)
         if isinstance(owner, NodeGraph) and isinstance(port, Input) and not self._is_functional(owner):
             self.interface_inputs.append(port)
-        if isinstance(owner, (Node, NodeGraph, Document)) and any(a in port.attrs for a in _CONNECTION_ATTRS):
+        if isinstance(owner, (Node, NodeGraph, Document)) and not port.attrs.keys().isdisjoint(_CONNECTION_ATTRS):
             self._check_connection(port, owner, index)
 
     def _check_missing_type(self, port: Port, owner: Element | None, index: int) -> str | None:
@@ -246,7 +267,7 @@ class _Validator:
             nodedef = self.defs.match(owner)
             declared = None
             if nodedef is not None:
-                declared = nodedef.input(port.name) if isinstance(port, Input) else nodedef.output_port(port.name)
+                declared = self._nodedef_port(nodedef, port.name, output=not isinstance(port, Input))
             if declared is not None and declared.type:
                 return declared.type
             self._report(port, ERROR, "missing-attribute",
@@ -259,7 +280,10 @@ class _Validator:
         text = el.attrs.get("value")
         if text is None or not type_name:
             return
-        problem = invalid_value(type_name, text)
+        key = (type_name, text)
+        problem = self.value_problems.get(key, "?")
+        if problem == "?":  # the same few value strings recur thousands of times in big documents
+            problem = self.value_problems[key] = invalid_value(type_name, text)
         if problem:
             self._report(el, ERROR, "bad-value", f"invalid {type_name} value '{text}': {problem}", index)
 
@@ -272,7 +296,7 @@ class _Validator:
         except MtlxError as exc:
             step = self._step_beyond_resolver(port)
             if step is None:
-                self._report(port, ERROR, _dangling_code(port), exc.message, index)
+                self._report(port, ERROR, _dangling_code(port), self._dangling_message(port, exc), index)
                 return
         if step is None:
             return
@@ -282,6 +306,15 @@ class _Validator:
         self._check_types(port, step, index)
         if not isinstance(target.parent, NodeDef):  # a nodedef's input is a sink: nothing to follow
             self._add_edge(owner if isinstance(owner, Node) else port, target)
+
+    def _dangling_message(self, port: Port, exc: MtlxError) -> str:
+        graph = interface_graph_of(port) if "interfacename" in port.attrs else None
+        nodedef = self._graph_nodedef(graph) if graph is not None and self._is_functional(graph) else None
+        if nodedef is None:
+            return exc.message
+        name = port.attrs["interfacename"]
+        return (f"interfacename '{name}': nodedef '{nodedef.name}' of functional nodegraph '{graph.name}' "
+                f"has no input '{name}'")
 
     def _unknowable_interface(self, port: Port) -> bool:
         """Inside a functional graph whose nodedef can't be found, interface names can't be checked: the graph's
@@ -305,7 +338,7 @@ class _Validator:
                 return Step(found) if found is not None else None
             if graph is not None and self._is_functional(graph):
                 nodedef = self._graph_nodedef(graph)
-                found = nodedef.input(name) if nodedef is not None else None
+                found = self._nodedef_port(nodedef, name) if nodedef is not None else None
                 return Step(found) if found is not None else None
             return None
         if scope is not self.doc:
@@ -349,7 +382,7 @@ class _Validator:
         declared = target.output_port(step.output)
         if declared is None and self.defs is not None:
             nodedef = self.defs.match(target)
-            declared = nodedef.output_port(step.output) if nodedef is not None else None
+            declared = self._nodedef_port(nodedef, step.output, output=True) if nodedef is not None else None
         return declared.attrs.get("type") if declared is not None else None
 
     # -- the dependency graph ---------------------------------------------------------------------------------
@@ -385,32 +418,37 @@ class _Validator:
                              f"interface input '{inp.name}' of nodegraph '{graph.name}' is not used inside it")
 
     def _check_includes(self) -> None:
+        """Include-level problems. MaterialX imports the included files first, in order, then reads the document's
+        own elements; an element whose name is already taken is dropped silently (XmlIo ``importLibrary`` and
+        ``elementFromXml``). So a clash with an include drops the *document's* element, and our tools, which look
+        the document up first, would read a different element than MaterialX does: a duplicate name."""
         loaded = {id(inc): d for inc, d in self.doc.included}
-        # Top-level names as MaterialX merges them: the document's own first, then each include in order;
-        # a later element with a name already taken is skipped.
-        taken: dict[str, Element] = {}
-        for el in self.doc.children:
-            if isinstance(el, Element) and "name" in el.attrs:
-                taken.setdefault(el.attrs["name"], el)
+        taken: dict[str, tuple[Element, Include]] = {}
         for inc in self.includes:
             included = loaded.get(id(inc))
             if included is None:
                 if inc.attrs.get("href"):
                     self._report(inc, ERROR, "include-not-loaded", f"included file '{inc.href}' was not loaded")
                 continue
-            shadowed: list[str] = []
+            dropped: list[str] = []
             for d in included.all_documents():
-                for el in d.children:
-                    if not isinstance(el, Element) or "name" not in el.attrs:
-                        continue
-                    first = taken.setdefault(el.attrs["name"], el)
-                    if first is not el:
-                        shadowed.append(el.attrs["name"])
-            if shadowed:
-                names = ", ".join(f"'{n}'" for n in shadowed[:5]) + (", ..." if len(shadowed) > 5 else "")
-                self._report(inc, WARNING, "include-shadowed",
-                             f"{len(shadowed)} top-level element(s) of '{inc.href}' are ignored because an "
-                             f"earlier element has the same name: {names}")
+                for el in d.elements():
+                    name = el.attrs.get("name")
+                    if name is not None and taken.setdefault(name, (el, inc))[0] is not el:
+                        dropped.append(name)
+            if dropped:
+                names = ", ".join(f"'{n}'" for n in dropped[:5]) + (", ..." if len(dropped) > 5 else "")
+                self._report(inc, ERROR, "duplicate-name",
+                             f"{len(dropped)} top-level element(s) of '{inc.href}' have names an earlier include "
+                             f"already defines; MaterialX drops them: {names}")
+        for el in self.doc.elements():
+            first = taken.get(el.attrs.get("name", ""))
+            if first is not None and not isinstance(el, Include):
+                inc = first[1]
+                where = f" (line {inc.line})" if inc.line else ""
+                self._report(el, ERROR, "duplicate-name",
+                             f"duplicate name '{el.name}': the included file '{inc.href}'{where} defines it too; "
+                             "MaterialX keeps the included element and drops this one")
 
 
 def _dangling_code(port: Port) -> str:

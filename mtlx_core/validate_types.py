@@ -1,11 +1,12 @@
-"""Helpers of the validator: type compatibility, value strings, version skew and memoised nodedef matching."""
+"""Helpers of the validator: type compatibility, value strings, version skew, memoised nodedef matching and the
+cycle search over the dependency graph."""
 
 from __future__ import annotations
 
 import re
 
 from .library import Library
-from .model import Document, Element, Input, Node, NodeDef, NodeGraph
+from .model import Document, Element, Input, Node, NodeDef, NodeGraph, Output
 from .resolve import Step
 from .values import STRING_TYPES, VECTOR_SIZES, MtlxValueError, parse_value
 
@@ -71,9 +72,11 @@ class CachedLibrary:
 
     Matching scans every nodedef of a category; a document of 20,000 nodes has a few dozen distinct signatures, so
     the validator asks the library once per signature. The signature holds everything ``Library.match`` reads:
-    the (namespace-qualified) category, the node's type, version and nodedef attributes, and its input names and
-    types. Inherited namespaces are memoised per element, so deep nesting costs no ancestor walks per node.
-    Anything else is delegated to the wrapped library, so this stands in for it wherever a Library is expected.
+    the (namespace-qualified) category, the node's type, version and nodedef attributes, its input names and types
+    and its output names. ``Library.match`` memoises too, but its key walks every ancestor for the inherited
+    namespace: O(depth) per node, quadratic in a document nested 5,000 levels. Here inherited namespaces are
+    memoised per element. Anything else is delegated to the wrapped library, so this stands in for it wherever a
+    Library is expected (the Resolver).
     """
 
     def __init__(self, library: Library):
@@ -82,7 +85,9 @@ class CachedLibrary:
         self._matches: dict[tuple, NodeDef | None] = {}
         self._namespaces: dict[int, str | None] = {}
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> object:
+        if name == "library":  # not set yet (copy, pickle): don't recurse
+            raise AttributeError(name)
         return getattr(self.library, name)
 
     def nodedefs_for(self, category: str) -> list[NodeDef]:
@@ -101,7 +106,8 @@ class CachedLibrary:
     def match(self, node: Node) -> NodeDef | None:
         attrs = node.attrs
         inputs = tuple((c.attrs.get("name"), c.attrs.get("type")) for c in node.children if isinstance(c, Input))
-        key = (self.category_of(node), attrs.get("type"), attrs.get("version"), attrs.get("nodedef"), inputs)
+        outputs = tuple(c.attrs.get("name") for c in node.children if isinstance(c, Output))
+        key = (self.category_of(node), attrs.get("type"), attrs.get("version"), attrs.get("nodedef"), inputs, outputs)
         try:
             return self._matches[key]
         except KeyError:
@@ -127,3 +133,80 @@ class CachedLibrary:
         for key in passed:
             memo[key] = ns
         return ns
+
+
+# -- cycles -----------------------------------------------------------------------------------------------------
+def strongly_connected(edges: list[list[int]]) -> list[list[int]]:
+    """The components of a directed graph that hold a cycle (several vertices, or one with a self-loop).
+
+    Tarjan's algorithm with an explicit stack: linear, and no recursion however long the dependency chains.
+    """
+    n = len(edges)
+    index = [-1] * n
+    low = [0] * n
+    on_stack = [False] * n
+    stack: list[int] = []
+    found: list[list[int]] = []
+    counter = 0
+    for root in range(n):
+        if index[root] != -1:
+            continue
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack[root] = True
+        work = [(root, 0)]
+        while work:
+            v, i = work[-1]
+            successors = edges[v]
+            if i < len(successors):
+                work[-1] = (v, i + 1)
+                w = successors[i]
+                if index[w] == -1:
+                    index[w] = low[w] = counter
+                    counter += 1
+                    stack.append(w)
+                    on_stack[w] = True
+                    work.append((w, 0))
+                elif on_stack[w] and index[w] < low[v]:
+                    low[v] = index[w]
+                continue
+            work.pop()
+            if work and low[v] < low[work[-1][0]]:
+                low[work[-1][0]] = low[v]
+            if low[v] == index[v]:
+                component = []
+                while True:
+                    w = stack.pop()
+                    on_stack[w] = False
+                    component.append(w)
+                    if w == v:
+                        break
+                if len(component) > 1 or v in successors:
+                    found.append(component)
+    return found
+
+
+def cycle_through(start: int, members: set[int], edges: list[list[int]]) -> list[int]:
+    """A shortest cycle from ``start`` back to itself inside one strongly connected component (breadth first)."""
+    parent: dict[int, int] = {start: start}
+    queue = [start]
+    for u in queue:  # the list grows while it is read: a queue without deque's overhead
+        for w in edges[u]:
+            if w == start:
+                path = [u]
+                while path[-1] != start:
+                    path.append(parent[path[-1]])
+                return [*reversed(path), start]
+            if w in members and w not in parent:
+                parent[w] = u
+                queue.append(w)
+    return [start, start]  # unreachable for a real component; keeps the caller total
+
+
+def format_cycle(path: list[Element], limit: int = 12) -> str:
+    """``cycle: a -> b -> a``, each element reading the next; long cycles keep their ends."""
+    names = [el.name_path or el.tag for el in (path if len(path) <= limit else path[: limit - 2])]
+    if len(path) > limit:
+        names += [f"... {len(path) - limit + 1} more ...", path[-1].name_path]
+    return "cycle: " + " -> ".join(names)
