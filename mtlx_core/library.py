@@ -172,11 +172,8 @@ class Library:
     def match(self, node: Node) -> NodeDef | None:
         """The nodedef of a node, as MaterialX picks it: explicit ``nodedef=``, else category, output type and
         input types must fit; the default version is preferred."""
-        explicit = node.get("nodedef")
-        if explicit:
-            return self.nodedefs.get(explicit)
         # Nodes of one signature always match the same nodedef; large documents repeat a few signatures.
-        key = (self.category_of(node), node.type, node.get("version"),
+        key = (self.category_of(node), node.type, node.get("version"), node.get("nodedef"),
                tuple((c.attrs.get("name"), c.attrs.get("type")) for c in node.children if isinstance(c, Input)),
                tuple(c.attrs.get("name") for c in node.children if isinstance(c, Output)))
         try:
@@ -186,6 +183,9 @@ class Library:
             return found
 
     def _match_uncached(self, node: Node) -> NodeDef | None:
+        explicit = node.get("nodedef")
+        if explicit:
+            return self.nodedefs.get(explicit)
         candidates = [nd for nd in self._by_category.get(self.category_of(node), []) if self._fits(node, nd)]
         if not candidates:
             return None
@@ -215,10 +215,19 @@ class Library:
 
     def nodedef_input(self, nd: NodeDef, name: str) -> Input | None:
         """An input of a nodedef, looked up through its ``inherit=`` chain (versioned definitions use it)."""
+        found = self._inherited_port(nd, name, NodeDef.input)
+        return found if isinstance(found, Input) else None
+
+    def nodedef_output(self, nd: NodeDef, name: str) -> Output | None:
+        """An output of a nodedef, looked up through its ``inherit=`` chain."""
+        found = self._inherited_port(nd, name, NodeDef.output_port)
+        return found if isinstance(found, Output) else None
+
+    def _inherited_port(self, nd: NodeDef, name: str, getter) -> Input | Output | None:
         seen: set[str] = set()
         current: NodeDef | None = nd
         while current is not None and current.name not in seen:
-            found = current.input(name)
+            found = getter(current, name)
             if found is not None:
                 return found
             seen.add(current.name)

@@ -99,7 +99,7 @@ class Resolver:
             return self._node_output(port, attrs["nodename"], attrs.get("output"))
         if "output" in attrs and isinstance(port, Input):
             scope = self._scope(port)
-            target = scope.child(attrs["output"])
+            target = _lookup(scope, attrs["output"])
             if not isinstance(target, Output):
                 raise self._dangling(port, f"output '{attrs['output']}' not found in {_describe(scope)}")
             return Step(target)
@@ -114,6 +114,11 @@ class Resolver:
     def _interface_input(self, port: Port, name: str) -> Input:
         graph = interface_graph_of(port)
         if graph is None:
+            # MaterialX also lets document-level nodes read inputs declared on the document itself.
+            scope = scope_of(port)
+            found = scope.input(name) if isinstance(scope, Document) else None
+            if found is not None:
+                return found
             raise self._dangling(port, f"interfacename '{name}' used outside a nodegraph")
         own = graph.input(name)
         if own is not None:
@@ -123,11 +128,14 @@ class Resolver:
             nd_input = self.library.nodedef_input(nodedef, name) if self.library else nodedef.input(name)
             if nd_input is not None:
                 return nd_input
+        if nodedef is not None:
+            raise self._dangling(port, f"interfacename '{name}': nodedef '{nodedef.name}' of functional nodegraph "
+                                 f"'{graph.name}' has no input '{name}'")
         raise self._dangling(port, f"interfacename '{name}': nodegraph '{graph.name}' has no input '{name}'")
 
     def _graph_output(self, port: Port, graph_name: str, output_name: str | None) -> Output:
         scope = self._scope(port)
-        graph = scope.child(graph_name)
+        graph = _lookup(scope, graph_name)
         if not isinstance(graph, NodeGraph):
             raise self._dangling(port, f"nodegraph '{graph_name}' not found in {_describe(scope)}")
         if graph is port.parent:
@@ -145,7 +153,7 @@ class Resolver:
 
     def _node_output(self, port: Port, node_name: str, output_name: str | None) -> Step:
         scope = self._scope(port)
-        node = scope.child(node_name)
+        node = _lookup(scope, node_name)
         if isinstance(node, NodeGraph):
             # MaterialX 1.38 wrote nodegraph references as nodename; read them the same way.
             return Step(self._graph_output(port, node_name, output_name))
@@ -159,6 +167,10 @@ class Resolver:
             if declared and output_name not in declared:
                 raise self._dangling(port, f"node '{node_name}' has no output '{output_name}'")
         return Step(node, output_name)
+
+    def is_functional(self, graph: NodeGraph) -> bool:
+        """A graph implementing a nodedef: by its own ``nodedef=`` or through an ``<implementation>``."""
+        return graph.is_functional or (isinstance(graph.parent, Document) and self.nodedef_of_graph(graph) is not None)
 
     def nodedef_of_graph(self, graph: NodeGraph) -> NodeDef | None:
         name = graph.nodedef_name
@@ -211,6 +223,14 @@ def resolved_filename(port: Port) -> str | None:
         return value
     # MaterialX concatenates prefix and value as strings; the prefix carries its own trailing slash.
     return prefix + value
+
+
+def _lookup(scope: Element, name: str) -> Element | None:
+    """A name in a scope; the document scope also holds the top-level elements of included documents."""
+    found = scope.child(name)
+    if found is None and isinstance(scope, Document):
+        found = scope.find(name)
+    return found
 
 
 def _describe(scope: Element) -> str:

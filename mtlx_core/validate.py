@@ -55,7 +55,6 @@ from .model import (
 )
 from .resolve import Resolver, Step, interface_graph_of, scope_of
 from .validate_types import (
-    CachedLibrary,
     compatible_types,
     cycle_through,
     describe_target,
@@ -86,8 +85,11 @@ class _Validator:
         self.doc = doc
         self.file = doc.filename
         self.legacy = is_legacy_version(doc.version)
-        self.defs = CachedLibrary(library.with_document(doc)) if library is not None else None
-        self.resolver = Resolver(self.defs)  # type: ignore[arg-type]  # a Library with memoised matching
+        # Without a library, nodedef checks are skipped (a miss can't be told from a library not passed), but the
+        # document's own definitions and implementations still resolve.
+        self.has_library = library is not None
+        self.defs = (library or Library()).with_document(doc)
+        self.resolver = Resolver(self.defs)
         # (document-order index, sequence, issue): sorted once at the end.
         self.issues: list[tuple[int, int, Issue]] = []
         self.order: dict[int, int] = {}
@@ -101,12 +103,6 @@ class _Validator:
         self.graph_nodedefs: dict[int, NodeDef | None] = {}
         self.value_problems: dict[tuple[str, str], str | None] = {}
         self.valid_names: set[str] = set()
-        # Graphs made functional by an <implementation nodegraph=...> rather than their own nodedef= attribute.
-        self.implemented: dict[str, str] = {}
-        for d in doc.all_documents():
-            for el in d.children:
-                if isinstance(el, Implementation) and el.get("nodegraph") and el.get("nodedef"):
-                    self.implemented.setdefault(el.attrs["nodegraph"], el.attrs["nodedef"])
 
     def run(self) -> list[Issue]:
         doc = self.doc
@@ -176,7 +172,7 @@ class _Validator:
         if not node.attrs.get("type"):
             self._report(node, ERROR, "missing-attribute", f"node '{node.name}' has no type", index)
             return  # matching needs the type; the missing attribute is the one issue
-        if self.defs is None:
+        if not self.has_library:
             return
         explicit = node.attrs.get("nodedef")
         if explicit:
@@ -202,48 +198,15 @@ class _Validator:
 
     def _check_graph(self, graph: NodeGraph, index: int) -> None:
         name = graph.nodedef_name
-        if name and self.defs is not None and self._graph_nodedef(graph) is None:
+        if name and self.has_library and self.resolver.nodedef_of_graph(graph) is None:
             self._dangling_nodedef(graph, name, index)
 
     def _check_implementation(self, impl: Implementation, index: int) -> None:
         name = impl.attrs.get("nodedef")
         if not name:
             self._report(impl, ERROR, "missing-attribute", f"implementation '{impl.name}' has no nodedef", index)
-        elif self.defs is not None and name not in self.defs.nodedefs:
+        elif self.has_library and name not in self.defs.nodedefs:
             self._dangling_nodedef(impl, name, index)
-
-    def _graph_nodedef(self, graph: NodeGraph) -> NodeDef | None:
-        """The nodedef a functional graph implements (its own ``nodedef=`` or an implementation's), memoised."""
-        key = id(graph)
-        if key not in self.graph_nodedefs:
-            found = self.resolver.nodedef_of_graph(graph)
-            if found is None and graph.name in self.implemented and isinstance(graph.parent, Document):
-                found = self._nodedef_named(self.implemented[graph.name])
-            self.graph_nodedefs[key] = found
-        return self.graph_nodedefs[key]
-
-    def _nodedef_named(self, name: str) -> NodeDef | None:
-        local = self.doc.find(name)
-        if isinstance(local, NodeDef):
-            return local
-        return self.defs.nodedefs.get(name) if self.defs is not None else None
-
-    def _nodedef_port(self, nodedef: NodeDef, name: str, output: bool = False) -> Port | None:
-        """A nodedef's input or output, following ``inherit=`` (ND_standard_surface_surfaceshader declares only
-        what it changes and inherits the rest from ND_standard_surface_surfaceshader_100)."""
-        seen: set[int] = set()
-        current: NodeDef | None = nodedef
-        while current is not None and id(current) not in seen:
-            seen.add(id(current))
-            port = current.output_port(name) if output else current.input(name)
-            if port is not None:
-                return port
-            parent = current.attrs.get("inherit")
-            current = self._nodedef_named(parent) if parent else None
-        return None
-
-    def _is_functional(self, graph: NodeGraph) -> bool:
-        return graph.is_functional or (graph.name in self.implemented and isinstance(graph.parent, Document))
 
     # -- ports ------------------------------------------------------------------------------------------------
     def _check_port(self, port: Port, index: int) -> None:
@@ -253,7 +216,7 @@ class _Validator:
             port_type = self._check_missing_type(port, owner, index)
         if "value" in port.attrs and port_type:
             self._check_value(port, port_type, index)
-        if isinstance(owner, NodeGraph) and isinstance(port, Input) and not self._is_functional(owner):
+        if isinstance(owner, NodeGraph) and isinstance(port, Input) and not self.resolver.is_functional(owner):
             self.interface_inputs.append(port)
         if isinstance(owner, (Node, NodeGraph, Document)) and not port.attrs.keys().isdisjoint(_CONNECTION_ATTRS):
             self._check_connection(port, owner, index)
@@ -262,12 +225,13 @@ class _Validator:
         """A port without type: a node's port may take it from the nodedef; elsewhere type is required."""
         kind = "input" if isinstance(port, Input) else "output"
         if isinstance(owner, Node):
-            if self.defs is None:
+            if not self.has_library:
                 return None  # can't tell whether a nodedef would declare it
             nodedef = self.defs.match(owner)
             declared = None
             if nodedef is not None:
-                declared = self._nodedef_port(nodedef, port.name, output=not isinstance(port, Input))
+                declared = (self.defs.nodedef_input(nodedef, port.name) if isinstance(port, Input)
+                            else self.defs.nodedef_output(nodedef, port.name))
             if declared is not None and declared.type:
                 return declared.type
             self._report(port, ERROR, "missing-attribute",
@@ -294,10 +258,8 @@ class _Validator:
         try:
             step = self.resolver.step(port)
         except MtlxError as exc:
-            step = self._step_beyond_resolver(port)
-            if step is None:
-                self._report(port, ERROR, _dangling_code(port), self._dangling_message(port, exc), index)
-                return
+            self._report(port, ERROR, _dangling_code(port), exc.message, index)
+            return
         if step is None:
             return
         target = step.element
@@ -307,56 +269,13 @@ class _Validator:
         if not isinstance(target.parent, NodeDef):  # a nodedef's input is a sink: nothing to follow
             self._add_edge(owner if isinstance(owner, Node) else port, target)
 
-    def _dangling_message(self, port: Port, exc: MtlxError) -> str:
-        graph = interface_graph_of(port) if "interfacename" in port.attrs else None
-        nodedef = self._graph_nodedef(graph) if graph is not None and self._is_functional(graph) else None
-        if nodedef is None:
-            return exc.message
-        name = port.attrs["interfacename"]
-        return (f"interfacename '{name}': nodedef '{nodedef.name}' of functional nodegraph '{graph.name}' "
-                f"has no input '{name}'")
-
     def _unknowable_interface(self, port: Port) -> bool:
         """Inside a functional graph whose nodedef can't be found, interface names can't be checked: the graph's
         own dangling-nodedef issue (or a library the caller did not pass) is the one thing to report."""
         graph = interface_graph_of(port)
-        if graph is None or not self._is_functional(graph) or graph.input(port.attrs["interfacename"]) is not None:
+        if graph is None or not graph.is_functional or graph.input(port.attrs["interfacename"]) is not None:
             return False
-        return self._graph_nodedef(graph) is None
-
-    def _step_beyond_resolver(self, port: Port) -> Step | None:
-        """Connections the Resolver does not model but MaterialX accepts (see the report for resolve.py):
-        document-level interface inputs, top-level names that live in included documents, and interface names
-        in graphs made functional by an <implementation>."""
-        attrs = port.attrs
-        scope = scope_of(port)
-        if "interfacename" in attrs:
-            name = attrs["interfacename"]
-            graph = interface_graph_of(port)
-            if graph is None and scope is self.doc:
-                found = self.doc.input(name)
-                return Step(found) if found is not None else None
-            if graph is not None and self._is_functional(graph):
-                nodedef = self._graph_nodedef(graph)
-                found = self._nodedef_port(nodedef, name) if nodedef is not None else None
-                return Step(found) if found is not None else None
-            return None
-        if scope is not self.doc:
-            return None
-        name = attrs.get("nodegraph") or attrs.get("nodename")
-        if not name or self.doc.child(name) is not None:
-            return None
-        found = self.doc.find(name)  # a top-level element of an included document
-        output = attrs.get("output")
-        if isinstance(found, Node) and "nodegraph" not in attrs:
-            return Step(found, output)
-        if isinstance(found, NodeGraph):
-            outputs = found.outputs()
-            if output is None:
-                return Step(outputs[0]) if len(outputs) == 1 else None
-            out = found.output_port(output)
-            return Step(out) if out is not None else None
-        return None
+        return self.resolver.nodedef_of_graph(graph) is None
 
     def _check_types(self, port: Port, step: Step, index: int) -> None:
         port_type = port.attrs.get("type")
@@ -380,9 +299,9 @@ class _Validator:
         if step.output is None:
             return None
         declared = target.output_port(step.output)
-        if declared is None and self.defs is not None:
+        if declared is None:
             nodedef = self.defs.match(target)
-            declared = self._nodedef_port(nodedef, step.output, output=True) if nodedef is not None else None
+            declared = self.defs.nodedef_output(nodedef, step.output) if nodedef is not None else None
         return declared.attrs.get("type") if declared is not None else None
 
     # -- the dependency graph ---------------------------------------------------------------------------------

@@ -1,20 +1,18 @@
-"""Helpers of the validator: type compatibility, value strings, version skew, memoised nodedef matching and the
-cycle search over the dependency graph."""
+"""Helpers of the validator: type compatibility, value strings, version skew and the cycle search over the
+dependency graph."""
 
 from __future__ import annotations
 
 import re
 
-from .library import Library
-from .model import Document, Element, Input, Node, NodeDef, NodeGraph, Output
+from .model import Document, Element, Input, Node, NodeDef, NodeGraph
 from .resolve import Step
-from .values import STRING_TYPES, VECTOR_SIZES, MtlxValueError, parse_value
+from .values import MtlxValueError, parse_value
 
 # The MaterialX version the libraries we load describe. Older documents are read by MaterialX through its upgrade
 # step, which renames definitions; a nodedef they name may legitimately be missing from a current library.
 CURRENT_VERSION = (1, 39)
 _VERSION_RE = re.compile(r"^\s*(\d+)\.(\d+)")
-_SEPARATORS_RE = re.compile(r"[,\s]+")
 
 
 def compatible_types(port_type: str, source_type: str) -> bool:
@@ -32,16 +30,6 @@ def invalid_value(type_name: str, text: str) -> str | None:
         reason = exc.message
     except ValueError as exc:  # int() inside array parsing raises the builtin error
         reason = str(exc)
-    # MaterialX splits vector, matrix and array values on commas *and* spaces ("1 1,1" is a valid color3, and the
-    # corpus has it); values.parse_value splits on commas only. Accept what MaterialX accepts.
-    base = type_name[: -len("array")] if type_name.endswith("array") else type_name
-    if base not in STRING_TYPES and (VECTOR_SIZES.get(base, 1) > 1 or base != type_name):
-        tokens = [t for t in _SEPARATORS_RE.split(text) if t]
-        try:
-            parse_value(type_name, ", ".join(tokens))
-            return None
-        except (MtlxValueError, ValueError):
-            pass
     return reason
 
 
@@ -65,74 +53,6 @@ def describe_target(step: Step) -> str:
     if isinstance(owner, Document):
         return f"document {kind} '{el.name}'"
     return f"{kind} '{el.name}'"
-
-
-class CachedLibrary:
-    """A library view whose ``match`` is memoised per node signature.
-
-    Matching scans every nodedef of a category; a document of 20,000 nodes has a few dozen distinct signatures, so
-    the validator asks the library once per signature. The signature holds everything ``Library.match`` reads:
-    the (namespace-qualified) category, the node's type, version and nodedef attributes, its input names and types
-    and its output names. ``Library.match`` memoises too, but its key walks every ancestor for the inherited
-    namespace: O(depth) per node, quadratic in a document nested 5,000 levels. Here inherited namespaces are
-    memoised per element. Anything else is delegated to the wrapped library, so this stands in for it wherever a
-    Library is expected (the Resolver).
-    """
-
-    def __init__(self, library: Library):
-        self.library = library
-        self.nodedefs = library.nodedefs
-        self._matches: dict[tuple, NodeDef | None] = {}
-        self._namespaces: dict[int, str | None] = {}
-
-    def __getattr__(self, name: str) -> object:
-        if name == "library":  # not set yet (copy, pickle): don't recurse
-            raise AttributeError(name)
-        return getattr(self.library, name)
-
-    def nodedefs_for(self, category: str) -> list[NodeDef]:
-        return self.library.nodedefs_for(category)
-
-    def category_of(self, node: Node) -> str:
-        """As ``Library.category_of``, with the inherited namespace memoised."""
-        tag = node.tag
-        if ":" in tag or node.parent is None:
-            return tag
-        ns = self._namespace(node.parent)
-        if ns and self.library.nodedefs_for(f"{ns}:{tag}"):
-            return f"{ns}:{tag}"
-        return tag
-
-    def match(self, node: Node) -> NodeDef | None:
-        attrs = node.attrs
-        inputs = tuple((c.attrs.get("name"), c.attrs.get("type")) for c in node.children if isinstance(c, Input))
-        outputs = tuple(c.attrs.get("name") for c in node.children if isinstance(c, Output))
-        key = (self.category_of(node), attrs.get("type"), attrs.get("version"), attrs.get("nodedef"), inputs, outputs)
-        try:
-            return self._matches[key]
-        except KeyError:
-            found = self._matches[key] = self.library.match(node)
-            return found
-
-    def _namespace(self, el: Element) -> str | None:
-        """The inherited ``namespace`` of an element; every element passed on the way up is memoised too."""
-        memo = self._namespaces
-        passed: list[int] = []
-        current: Element | None = el
-        ns: str | None = None
-        while current is not None:
-            key = id(current)
-            if key in memo:
-                ns = memo[key]
-                break
-            passed.append(key)
-            ns = current.attrs.get("namespace")
-            if ns is not None:
-                break
-            current = current.parent
-        for key in passed:
-            memo[key] = ns
-        return ns
 
 
 # -- cycles -----------------------------------------------------------------------------------------------------

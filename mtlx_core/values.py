@@ -7,6 +7,7 @@ The model keeps every value as the string the file had; these helpers are used o
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 
 from .errors import MtlxError
@@ -30,6 +31,7 @@ CLOSURE_TYPES = frozenset(
 )
 
 Value = float | int | bool | str | tuple
+_SEPARATORS_RE = re.compile(r"[,\s]+")
 
 
 class MtlxValueError(MtlxError):
@@ -44,13 +46,19 @@ def _parse_float(text: str) -> float:
         raise MtlxValueError(f"'{text}' is not a number") from None
 
 
+def _numbers(text: str) -> list[str]:
+    # MaterialX splits vector, matrix and array values on commas and on spaces: "1 1,1" is a valid color3, and
+    # real documents (the corpus's hair examples) use it.
+    return [p for p in _SEPARATORS_RE.split(text.strip()) if p]
+
+
 def parse_value(type_name: str, text: str) -> Value:
     """Turn a MaterialX value string into a Python value: float, int, bool, str or a tuple of floats."""
     if type_name in VECTOR_SIZES:
         size = VECTOR_SIZES[type_name]
         if size == 1:
             return _parse_float(text)
-        parts = [p for p in text.split(",")]
+        parts = _numbers(text)
         if len(parts) != size:
             raise MtlxValueError(f"'{text}' has {len(parts)} components; {type_name} needs {size}")
         return tuple(_parse_float(p) for p in parts)
@@ -71,9 +79,12 @@ def parse_value(type_name: str, text: str) -> Value:
         if base in STRING_TYPES:
             return tuple(p.strip() for p in text.split(",")) if text.strip() else ()
         if base == "integer":
-            return tuple(int(p) for p in text.split(",")) if text.strip() else ()
+            try:
+                return tuple(int(p) for p in _numbers(text))
+            except ValueError:
+                raise MtlxValueError(f"'{text}' is not a list of integers") from None
         size = VECTOR_SIZES.get(base, 1)
-        nums = [_parse_float(p) for p in text.split(",")] if text.strip() else []
+        nums = [_parse_float(p) for p in _numbers(text)]
         if size == 1:
             return tuple(nums)
         if len(nums) % size:

@@ -15,7 +15,6 @@ from mtlx_core.model import Include, make_element
 from mtlx_core.read import read_file, read_string
 from mtlx_core.validate import validate_document
 from mtlx_core.validate_types import (
-    CachedLibrary,
     compatible_types,
     invalid_value,
     is_legacy_version,
@@ -456,16 +455,15 @@ def test_strongly_connected_finds_only_cycles():
     assert [len(c) for c in strongly_connected(chain)] == [n]
 
 
-def test_cached_matching_agrees_with_the_library(library):
+def test_cached_matching_agrees_with_uncached_matching(library):
+    """Library.match memoises by node signature; the memo must never change an answer."""
     paths = corpus_files()[:40] + sorted(SAMPLES.glob("*.mtlx")) + sorted(INVALID.glob("*.mtlx"))
     for path in paths:
         doc = read_file(path)
         view = library.with_document(doc)
-        cached = CachedLibrary(view)
         for el in doc.walk():
             if el.__class__.__name__ == "Node":
-                assert cached.match(el) is view.match(el), el.name_path
-                assert cached.category_of(el) == view.category_of(el)
+                assert view.match(el) is view._match_uncached(el), el.name_path
 
 
 # -- the command line -------------------------------------------------------------------------------------------
