@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -31,8 +32,24 @@ def _escape_text(text: str) -> str:
 
 
 def _comment(c: Comment) -> str:
-    # '--' can't appear inside an XML comment; a model edited by code might carry one.
-    return "<!--" + c.text.replace("--", "- -") + "-->"
+    # '--' can't appear inside an XML comment, nor can it end with '-'; a model edited by code might do either.
+    text = c.text
+    while "--" in text:
+        text = text.replace("--", "- -")
+    if text.endswith("-"):
+        text += " "
+    return "<!--" + text + "-->"
+
+
+_ENCODING_RE = re.compile(r"""encoding\s*=\s*(["'])([^"']*)\1""")
+
+
+def _declaration(decl: str) -> str:
+    # The writer always writes UTF-8; a declaration naming another encoding would make readers decode wrongly.
+    match = _ENCODING_RE.search(decl)
+    if match and match.group(2).lower().replace("_", "-") not in ("utf-8", "utf8"):
+        return decl[: match.start()] + 'encoding="UTF-8"' + decl[match.end():]
+    return decl
 
 
 def _start_tag(el: Element, canonical_values: bool) -> str:
@@ -51,7 +68,7 @@ def to_string(doc: Element, canonical_values: bool = False) -> str:
     out: list[str] = []
     if isinstance(doc, Document):
         if doc.xml_declaration:
-            out.append(doc.xml_declaration + "\n")
+            out.append(_declaration(doc.xml_declaration) + "\n")
         out.extend(_comment(c) + "\n" for c in doc.prolog)
     # Stack items: (node, depth, closing) where closing marks the end tag of an element already opened.
     stack: list[tuple[Element | Comment, int, bool]] = [(doc, 0, False)]

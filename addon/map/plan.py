@@ -19,7 +19,7 @@ from ...mtlx_core.errors import Issue, MtlxError, Severity
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
 from ...mtlx_core.resolve import Resolver, resolved_filename
-from ...mtlx_core.values import MtlxValueError, Value, parse_value
+from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
 from .recipe import Recipe, port_types, recipe_for
 from .types import is_property_only, socket_type
 
@@ -156,7 +156,8 @@ class Planner:
 
     def _value(self, port: Port) -> Value | None:
         text = port.attrs.get("value")
-        if text is None or is_property_only(port.type) or socket_type(port.type) is None:
+        # Closures carry no value (a displacementshader input may still say value=""), strings are properties.
+        if text is None or is_property_only(port.type) or port.type in CLOSURE_TYPES or socket_type(port.type) is None:
             return None
         try:
             return parse_value(port.type, text)
