@@ -266,7 +266,9 @@ class Planner:
         if hop is None:
             if node is not None and "value" in port.attrs:
                 value = self._value(port)
-                if value is not None:
+                if value is not None and port.type in ("color3", "color4") and min(value[:3]) < 0:
+                    self._negative_colour(tree, node, port, value)
+                elif value is not None:
                     node.values[port.name] = (port.type, value)
             return
         target = hop.element
@@ -276,6 +278,21 @@ class Planner:
             tree.links.append(LinkPlan(target.parent.name, target.name, to_node, to_port))
         elif isinstance(target, Input):
             tree.links.append(LinkPlan(GROUP_INPUT, target.name, to_node, to_port))
+
+    def _negative_colour(self, tree: TreePlan, node: NodePlan, port: Port, value: tuple) -> None:
+        """Blender colour sockets clamp a written value at 0, but a link carries any value: a colour with a
+        negative channel is fed by a generated constant node (marked, so export folds it back into the value)."""
+        nd = self.library.nodedefs.get("ND_constant_vector3")
+        recipe = recipe_for(nd) if nd is not None else None
+        if recipe is None:
+            self._issue(Severity.WARNING, f"negative colour {value} is clamped to 0 by Blender", port)
+            node.values[port.name] = (port.type, value)
+            return
+        holder = NodePlan(f"{node.name}.{port.name}", "recipe", "constant", recipe=recipe, interface=port_types(nd),
+                          values={"value": ("vector3", tuple(value[:3]))},
+                          props={"mtlx_generated": "negative-colour", "mtlx_category": "constant"})
+        tree.nodes.append(holder)
+        tree.links.append(LinkPlan(holder.name, "out", node.name, port.name))
 
     def _property_value(self, port: Port, node: NodePlan) -> None:
         """Strings and filenames can't be sockets: resolve them now (through interfaces and definition
