@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import Issue, MtlxError, MtlxParseError, MtlxUsageError, Severity
+from .errors import Issue, MtlxError, MtlxUsageError, Severity
 from .model import Document, Node, NodeGraph
 from .read import read_file
 from .write import to_string, write_bytes_atomic
@@ -108,7 +108,7 @@ def _validate(args: argparse.Namespace) -> int:
             print(exc, file=sys.stderr)
             status = max(status, EXIT_USAGE)
             continue
-        except MtlxParseError as exc:
+        except MtlxError as exc:  # unreadable XML or a failed include: this file's error, then the next file
             print(exc)
             status = max(status, EXIT_ERRORS)
             continue
@@ -125,8 +125,11 @@ def _validate(args: argparse.Namespace) -> int:
 def _emit(text: str, output: str) -> None:
     if output == "-":
         sys.stdout.write(text)
-    else:
+        return
+    try:
         write_bytes_atomic(text.encode("utf-8"), output)
+    except OSError as exc:  # a missing folder, a directory, no permission: the user's to fix, not a traceback
+        raise MtlxUsageError(f"cannot write: {exc.strerror or exc}", output) from None
 
 
 def _warn_read_issues(doc: Document) -> None:
@@ -174,12 +177,37 @@ def document_info(doc: Document) -> dict:
     }
 
 
+def _json_dumps(value: object, indent: int = 2) -> str:
+    """``json.dumps(value, indent=indent)``, without recursion: the tree of a deep document nests thousands deep."""
+    out: list[str] = []
+    stack: list = [(value, 0)]  # (value, depth) to write, or a str to emit as is
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            out.append(item)
+            continue
+        obj, depth = item
+        if not isinstance(obj, (dict, list)) or not obj:
+            out.append(json.dumps(obj))
+            continue
+        is_dict = isinstance(obj, dict)
+        inner = "\n" + " " * (indent * (depth + 1))
+        pending: list = []
+        for i, (key, child) in enumerate(obj.items() if is_dict else enumerate(obj)):
+            pending.append(("" if i == 0 else ",") + inner + (json.dumps(key) + ": " if is_dict else ""))
+            pending.append((child, depth + 1))
+        pending.append("\n" + " " * (indent * depth) + ("}" if is_dict else "]"))
+        out.append("{" if is_dict else "[")
+        stack.extend(reversed(pending))
+    return "".join(out)
+
+
 def _info(args: argparse.Namespace) -> int:
     doc = _read(args.file, args)
     _warn_read_issues(doc)
     info = document_info(doc)
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(_json_dumps(info))
         return EXIT_OK
     print(f"{args.file}: MaterialX {info['version'] or '(no version)'}")
     print(f"  nodegraphs: {info['nodegraph_count']}, nodes: {info['node_count']}, max depth: {info['max_depth']}")

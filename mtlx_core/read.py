@@ -17,6 +17,7 @@ recovery adds a warning with its line to ``Document.read_issues``; nothing is ch
 
 from __future__ import annotations
 
+import codecs
 import os
 import re
 import xml.parsers.expat
@@ -35,6 +36,16 @@ _DECL_RE = re.compile(rb"^\s*(<\?xml[^>]*\?>)")
 _URL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
 _PREFIX_RE = re.compile(r"[<\s/]([A-Za-z_][\w.-]*):[A-Za-z_][\w.-]*")
 _RUN_TOGETHER_RE = re.compile(r"<([A-Za-z_][\w:]*)=")
+_ENCODING_RE = re.compile(rb"""^\s*<\?xml[^>]*?\sencoding\s*=\s*["']([A-Za-z0-9._-]+)["']""")
+_ASCII_SUPERSET_RE = re.compile(r"(utf-?8|(us-)?ascii|iso[-_]?8859[-_]\d+|latin-?\d|(windows|cp)-?125\d)$")
+# Start tags and comments, for their lines; '<' can't occur in attribute values or text of well-formed XML.
+_MARKUP_RE = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<(?=[^/!?])", re.DOTALL)
+# How libxml2 picks an encoding before the declaration: a byte-order mark, or the shape of '<?' in a wide encoding.
+_SNIFFED_CODECS = (
+    (codecs.BOM_UTF8, "utf-8"), (codecs.BOM_UTF32_LE, "utf-32"), (codecs.BOM_UTF32_BE, "utf-32"),
+    (codecs.BOM_UTF16_LE, "utf-16"), (codecs.BOM_UTF16_BE, "utf-16"), (b"<\0\0\0", "utf-32-le"),
+    (b"\0\0\0<", "utf-32-be"), (b"<\0", "utf-16-le"), (b"\0<", "utf-16-be"), (b"\x4c\x6f\xa7\x94", "cp037"),
+)
 
 
 def read_file(path: str | os.PathLike, search_paths: Sequence[str | os.PathLike] = (),
@@ -73,8 +84,7 @@ def _read(data: bytes, filename: str, roots: list[Path], strict: bool, stack: li
     try:
         _parse_with_lxml(data, filename, builder, strict)
     except _TooDeepError:
-        builder = _Builder(filename)
-        _parse_with_expat(data, filename, builder)
+        builder = _parse_deep(data, filename, strict)
     doc = builder.finish()
     match = _DECL_RE.match(data)
     doc.xml_declaration = match.group(1).decode("ascii", "replace") if match else None
@@ -82,10 +92,30 @@ def _read(data: bytes, filename: str, roots: list[Path], strict: bool, stack: li
     return doc
 
 
+def _parser_codec(data: bytes) -> str:
+    """The encoding the XML parser will decode ``data`` with: a byte-order mark, else the declaration, else UTF-8."""
+    for prefix, codec in _SNIFFED_CODECS:
+        if data.startswith(prefix):
+            return codec
+    match = _ENCODING_RE.match(data)
+    return match.group(1).decode("ascii").lower() if match else "utf-8"
+
+
 def _refuse_dtd(data: bytes, filename: str) -> None:
+    # The raw bytes are searched first (the common case, and a lying declaration can't hide ASCII markup), then,
+    # for any other encoding, the text the parser will actually see: UTF-16, UTF-7 or EBCDIC can spell
+    # '<!DOCTYPE' without those bytes.
     match = _DTD_RE.search(data)
+    text = data
+    codec = _parser_codec(data)
+    if match is None and not _ASCII_SUPERSET_RE.match(codec):
+        try:
+            text = data.decode(codec, "replace").encode("utf-8")
+        except LookupError:
+            raise MtlxParseError(f"unsupported character encoding '{codec}'", filename, 1) from None
+        match = _DTD_RE.search(text)
     if match:
-        line = data.count(b"\n", 0, match.start()) + 1
+        line = text.count(b"\n", 0, match.start()) + 1
         kind = match.group(1).decode().upper()
         raise MtlxSecurityError(
             f"<!{kind} ...> is not allowed: MaterialX documents have no DTD, and entities are refused "
@@ -100,14 +130,19 @@ class _TooDeepError(Exception):
 class _Builder:
     """Builds model elements from start/end/comment events and records recovery warnings."""
 
-    def __init__(self, filename: str):
+    def __init__(self, filename: str, strict: bool = False):
         self.filename = filename
+        self.strict = strict
         self.doc: Document | None = None
         self.stack: list[Element] = []
         self.prolog: list[Comment] = []
         self.declared: list[set[str]] = [{"xml", "xmlns"}]
+        # In-scope namespace mappings: lxml can't tell a redundant redeclaration apart, so neither parser keeps one.
+        self.scopes: list[dict[str, str]] = [{}]
         self.warned_prefixes: set[str] = set()
         self.issues: list[Issue] = []
+        # Character data of each open element, in chunks (expat splits text at line ends).
+        self.texts: list[list[str] | None] = []
 
     def start(self, tag: str, attrs: Iterable[tuple[str, str]], line: int | None) -> None:
         plain: dict[str, str] = {}
@@ -119,6 +154,9 @@ class _Builder:
                     ns[prefix] = value
             else:
                 plain[key] = value
+        inherited = self.scopes[-1]
+        ns = {p: u for p, u in ns.items() if inherited.get(p) != u}
+        self.scopes.append({**inherited, **ns} if ns else inherited)
         declared = self.declared[-1] | set(ns) if ns else self.declared[-1]
         self.declared.append(declared)
         for qname in (tag, *plain):
@@ -135,9 +173,13 @@ class _Builder:
             el = make_element(tag, plain, self.stack[-1], line)
         el.nsdecls = ns
         self.stack.append(el)
+        self.texts.append(None)
 
     def _check_prefix(self, qname: str, declared: set[str], line: int | None) -> None:
         prefix = qname.split(":", 1)[0]
+        if prefix not in declared and self.strict:
+            raise MtlxParseError(f"malformed XML: namespace prefix '{prefix}' in '{qname}' is not declared",
+                                 self.filename, line)
         if prefix not in declared and prefix not in self.warned_prefixes:
             self.warned_prefixes.add(prefix)
             self.issues.append(Issue(
@@ -147,13 +189,22 @@ class _Builder:
                 self.filename, line, code="recovered-prefix"))
 
     def end(self) -> None:
-        self.stack.pop()
+        el = self.stack.pop()
+        parts = self.texts.pop()
+        if parts:
+            text = "".join(parts)
+            # Indentation is not content: only text with something in it is kept, then whole.
+            el.text = text if text.strip() else None
         self.declared.pop()
+        self.scopes.pop()
 
     def data(self, text: str) -> None:
-        if self.stack and text.strip():
-            el = self.stack[-1]
-            el.text = (el.text or "") + text
+        if self.stack:
+            parts = self.texts[-1]
+            if parts is None:
+                self.texts[-1] = [text]
+            else:
+                parts.append(text)
 
     def comment(self, text: str, line: int | None) -> None:
         c = Comment(text, line)
@@ -181,6 +232,7 @@ def _safe_parser() -> etree.XMLParser:
 
 
 def _parse_with_lxml(data: bytes, filename: str, builder: _Builder, strict: bool) -> None:
+    parsed = data
     try:
         root = etree.fromstring(data, _safe_parser())
     except etree.XMLSyntaxError as exc:
@@ -188,11 +240,38 @@ def _parse_with_lxml(data: bytes, filename: str, builder: _Builder, strict: bool
             raise _TooDeepError() from None
         if strict:
             raise _syntax_error(exc, data, filename) from None
-        root = _recover(data, filename, exc, builder)
-    _feed_lxml(root, builder)
+        root, parsed = _recover(data, filename, exc, builder)
+    _feed_lxml(root, builder, _markup_lines(parsed))
 
 
-def _recover(data: bytes, filename: str, first_error: etree.XMLSyntaxError, builder: _Builder) -> etree._Element:
+def _markup_lines(data: bytes) -> tuple[list[int], list[int]]:
+    """The lines where each start tag and each comment begins, in document order.
+
+    libxml2's sourceline is the line where a start tag or comment ends, and one too high past line 65,535; expat
+    gives the line where it starts, which is what a message should point at. Empty lists for encodings that are
+    not ASCII supersets: there libxml2's lines are kept.
+    """
+    elements: list[int] = []
+    comments: list[int] = []
+    if not _ASCII_SUPERSET_RE.match(_parser_codec(data)):
+        return elements, comments
+    line, pos = 1, 0
+    count = data.count
+    for match in _MARKUP_RE.finditer(data):
+        start = match.start()
+        line += count(b"\n", pos, start)
+        pos = start
+        kind = data[start + 1:start + 2]
+        if kind == b"!":
+            if data.startswith(b"<!--", start):
+                comments.append(line)
+        elif kind != b"?":
+            elements.append(line)
+    return elements, comments
+
+
+def _recover(data: bytes, filename: str, first_error: etree.XMLSyntaxError,
+             builder: _Builder) -> tuple[etree._Element, bytes]:
     """Apply the two documented repairs, then parse again; if that still fails, report the original error."""
     text = data.decode("utf-8", errors="strict") if _is_utf8(data) else None
     if text is None:
@@ -201,15 +280,16 @@ def _recover(data: bytes, filename: str, first_error: etree.XMLSyntaxError, buil
     fixed = _declare_undeclared_prefixes(fixed)
     if fixed == text:
         raise _syntax_error(first_error, data, filename) from None
+    parsed = fixed.encode("utf-8")
     try:
-        root = etree.fromstring(fixed.encode("utf-8"), _safe_parser())
+        root = etree.fromstring(parsed, _safe_parser())
     except etree.XMLSyntaxError:
         raise _syntax_error(first_error, data, filename) from None
     for line in escaped_lines:
         builder.issues.append(Issue(
             Severity.WARNING, "unescaped '<' inside an attribute value; read as '&lt;' (recovery mode)",
             filename, line, code="recovered-lt"))
-    return root
+    return root, parsed
 
 
 def _is_utf8(data: bytes) -> bool:
@@ -306,33 +386,77 @@ def _qname(name: str, nsmap: dict) -> str:
     return local
 
 
-def _feed_lxml(root: etree._Element, builder: _Builder) -> None:
+def _feed_lxml(root: etree._Element, builder: _Builder, lines: tuple[list[int], list[int]] = ([], [])) -> None:
+    element_lines, comment_lines = lines
+    n_elements = n_comments = 0
+
+    def comment(c: etree._Element) -> None:
+        nonlocal n_comments
+        line = comment_lines[n_comments] if n_comments < len(comment_lines) else c.sourceline
+        n_comments += 1
+        builder.comment(c.text or "", line)
+
     for sibling in reversed(list(root.itersiblings(preceding=True))):
         if isinstance(sibling, etree._Comment):
-            builder.comment(sibling.text or "", sibling.sourceline)
+            comment(sibling)
     parent_ns: dict = {}
     for event, el in etree.iterwalk(root, events=("start", "end", "comment")):
         if event == "comment":
             if el is not root:
-                builder.comment(el.text or "", el.sourceline)
+                comment(el)
+                if el.tail:
+                    builder.data(el.tail)
             continue
+        if isinstance(el, etree._Entity):
+            # Only reachable if a DTD got past _refuse_dtd; an entity is never resolved, nor silently dropped.
+            raise MtlxSecurityError(f"entity reference {el.text} is not allowed", builder.filename, el.sourceline)
         if event == "end":
             builder.end()
+            if el.tail and el is not root:
+                builder.data(el.tail)
             continue
         nsmap = el.nsmap
         parent = el.getparent()
         parent_ns = parent.nsmap if parent is not None else {}
         attrs = [(f"xmlns:{p}" if p else "xmlns", u) for p, u in nsmap.items() if parent_ns.get(p) != u]
         attrs.extend((_qname(k, nsmap), v) for k, v in el.attrib.items())
-        builder.start(_qname(el.tag, nsmap), attrs, el.sourceline)
+        line = element_lines[n_elements] if n_elements < len(element_lines) else el.sourceline
+        n_elements += 1
+        builder.start(_qname(el.tag, nsmap), attrs, line)
         if el.text:
             builder.data(el.text)
     for sibling in root.itersiblings():
         if isinstance(sibling, etree._Comment):
-            builder.comment(sibling.text or "", sibling.sourceline)
+            comment(sibling)
 
 
 # -- expat, for documents deeper than libxml2 allows ------------------------------------------------------------
+def _parse_deep(data: bytes, filename: str, strict: bool) -> _Builder:
+    """Parse with expat, with the same recovery of an unescaped '<' as the lxml path (undeclared prefixes need
+    none: expat reads without namespaces, and the builder warns or, when strict, refuses)."""
+    builder = _Builder(filename, strict)
+    try:
+        _parse_with_expat(data, filename, builder)
+        return builder
+    except MtlxSecurityError:
+        raise
+    except MtlxParseError as exc:
+        if strict or not _is_utf8(data):
+            raise
+        error = exc
+    fixed, lines = _escape_lt_in_attributes(data.decode("utf-8"))
+    if not lines:
+        raise error
+    builder = _Builder(filename, strict)
+    try:
+        _parse_with_expat(fixed.encode("utf-8"), filename, builder)
+    except MtlxParseError:
+        raise error from None
+    builder.issues[:0] = [Issue(Severity.WARNING, "unescaped '<' inside an attribute value; read as '&lt;' "
+                                "(recovery mode)", filename, line, code="recovered-lt") for line in lines]
+    return builder
+
+
 def _parse_with_expat(data: bytes, filename: str, builder: _Builder) -> None:
     parser = xml.parsers.expat.ParserCreate()
     parser.ordered_attributes = True
@@ -370,7 +494,11 @@ def _load_includes(doc: Document, filename: str, roots: list[Path], strict: bool
             chain = " -> ".join(p.name for p in [*stack, target])
             raise MtlxIncludeError(f"include cycle: {chain}", filename, inc.line, inc.name_path)
         if target not in cache:
-            data = target.read_bytes()
+            try:
+                data = target.read_bytes()
+            except OSError as exc:
+                raise MtlxIncludeError(f"cannot read included file '{inc.href}': {exc.strerror or exc}", filename,
+                                       inc.line, inc.name_path) from None
             cache[target] = _read(data, str(target), roots, strict, [*stack, target], cache)
         doc.included.append((inc, cache[target]))
 
@@ -387,17 +515,25 @@ def _resolve_href(inc: Include, filename: str, base: Path, roots: list[Path]) ->
         real = _real(cand)
         if not any(real == r or r in real.parents for r in roots):
             continue
-        if real.is_file():
+        if _is_file(real):
             return real
     # Distinguish "escapes the allowed folders" from "missing" for a precise message.
     for cand in candidates:
         real = _real(cand)
-        if real.is_file() and not any(real == r or r in real.parents for r in roots):
+        if _is_file(real) and not any(real == r or r in real.parents for r in roots):
             raise MtlxIncludeError(
                 f"include '{href}' resolves to {real}, outside the document's folder and the search path",
                 filename, inc.line)
     looked = ", ".join(str(c.parent) for c in candidates)
     raise MtlxIncludeError(f"included file '{href}' not found (looked in {looked})", filename, inc.line)
+
+
+def _is_file(path: Path) -> bool:
+    # A name too long for the file system (ENAMETOOLONG) or an unreadable folder is simply not a file to include.
+    try:
+        return path.is_file()
+    except OSError:
+        return False
 
 
 __all__ = ["XINCLUDE_NS", "read_file", "read_string"]
