@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +29,7 @@ GROUP_OUTPUT = "__group_output__"
 DOCUMENT_KEY = "__document__"
 LOCATION_SCALE = 200.0  # Blender units per MaterialX xpos/ypos unit; export divides by the same factor
 MATERIAL_CATEGORIES = frozenset({"surfacematerial", "volumematerial"})
+_CONNECTING = ("nodename", "nodegraph", "interfacename", "output")
 
 
 @dataclass
@@ -111,6 +113,7 @@ class Planner:
         self.unsupported: list[dict[str, str]] = []
         self._pending: set[str] = set()  # definitions being planned: guards against self-referencing libraries
         self._instances: list[Node] = []  # node instances whose definitions are being planned, innermost last
+        self._geompropdefs: dict[str, Element] | None = None
 
     # -- entry ------------------------------------------------------------------------------------------------
     def plan(self) -> ImportPlan:
@@ -211,7 +214,44 @@ class Planner:
                         "group with its data", el)
         for port in el.inputs():
             self._link_port(tree, port, el.name, port.name, node)
+        if nodedef is not None:
+            self._default_geomprops(tree, el, nodedef)
         return node
+
+    def _default_geomprops(self, tree: TreePlan, el: Node, nodedef: NodeDef) -> None:
+        """An input left unset whose nodedef names a ``defaultgeomprop`` (UV0, Nworld, …) reads that geometric
+        node: Blender group sockets can't default to a geometric value, so a group would read 0 instead."""
+        for nd_input in nodedef.inputs():
+            name = nd_input.get("defaultgeomprop")
+            port = el.input(nd_input.name)
+            if not name or (port is not None and any(a in port.attrs for a in (*_CONNECTING, "value"))):
+                continue
+            definition = self._geompropdef(name)
+            if definition is None:
+                continue
+            category = definition.get("geomprop") or ""
+            geo_nd = next((d for d in self.library.nodedefs_for(category)
+                           if d.outputs() and d.outputs()[0].type == definition.type), None)
+            recipe = recipe_for(geo_nd) if geo_nd is not None else None
+            if recipe is None:
+                continue
+            helper = NodePlan(f"{el.name}__{nd_input.name}", "recipe", category, recipe=recipe,
+                              interface=port_types(geo_nd),
+                              props={"mtlx_nodedef": geo_nd.name, "mtlx_defaultgeomprop": name})
+            if definition.get("space"):
+                helper.props["mtlx_strings"] = {"space": {"type": "string", "value": definition.get("space")}}
+            if definition.get("index"):
+                helper.values["index"] = ("integer", int(definition.get("index")))
+            tree.nodes.append(helper)
+            tree.links.append(LinkPlan(helper.name, geo_nd.outputs()[0].name, el.name, nd_input.name))
+
+    def _geompropdef(self, name: str) -> Element | None:
+        if self._geompropdefs is None:
+            self._geompropdefs = {}
+            for d in [*self.doc.all_documents(), *self.library.documents]:
+                for g in d.elements("geompropdef"):
+                    self._geompropdefs.setdefault(g.name, g)
+        return self._geompropdefs.get(name)
 
     def _plan_definition(self, nodedef: NodeDef, instance: Node) -> str:
         """A node group built from the nodegraph implementing a nodedef, once per nodedef, recursively.
@@ -317,6 +357,9 @@ class Planner:
         if value is None:
             return
         record = {"type": port.type, "value": value}
+        origin = source.source_file or self.doc.filename
+        if origin:
+            record["folder"] = os.path.dirname(os.path.abspath(origin))
         colorspace = source.inherited("colorspace") or port.inherited("colorspace")
         if colorspace:
             record["colorspace"] = colorspace

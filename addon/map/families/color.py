@@ -25,7 +25,6 @@ from types import MappingProxyType
 from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ...build.hooks import hook
 from ..recipe import BNode, Entry, Recipe, port_types, register, single
 
 FAMILY = "color"
@@ -273,43 +272,14 @@ def _constant(nd: NodeDef) -> Recipe | None:
 
 
 # -- application: live scene frame and time through drivers ------------------------------------------------------
-FRAME_HOOK = "color.scene_frame"
-TIME_HOOK = "color.scene_time"
+FRAME_HOOK = "scene_frame"  # the hooks themselves (bpy drivers) live in addon/build/hooks.py
+TIME_HOOK = "scene_time"
 # Shaders have no frame input in Blender 5.0 (no Scene Time shader node), so a Value node is driven by the
 # scene: drivers re-evaluate on every frame change and in renders, and these simple expressions need no
 # Python (they work with auto-run scripts disabled). fps is the active scene's, as the host defines time;
 # MaterialX's own fps input is documented as unused and stays a recorded property.
 _FRAME = single("ShaderNodeValue", {}, {"out": "Value"}, hook=FRAME_HOOK)
 _TIME = single("ShaderNodeValue", {}, {"out": "Value"}, hook=TIME_HOOK)
-
-
-def _drive(node: Any, expression: str, scene_props: Iterable[str] = ()) -> None:
-    path = f'nodes["{_rna_escape(node.name)}"].outputs[0].default_value'
-    tree = node.id_data
-    tree.driver_remove(path)
-    driver = tree.driver_add(path).driver
-    driver.type = "SCRIPTED"
-    for prop in scene_props:
-        var = driver.variables.new()
-        var.name = prop.rsplit(".", 1)[-1]
-        var.type = "CONTEXT_PROP"
-        var.targets[0].context_property = "ACTIVE_SCENE"
-        var.targets[0].data_path = prop
-    driver.expression = expression
-
-
-def _rna_escape(name: str) -> str:
-    return name.replace("\\", "\\\\").replace('"', '\\"')
-
-
-@hook(FRAME_HOOK)
-def _frame_driver(node: Any, plan_node: Any, warnings: list[str]) -> None:
-    _drive(node, "frame")
-
-
-@hook(TIME_HOOK)
-def _time_driver(node: Any, plan_node: Any, warnings: list[str]) -> None:
-    _drive(node, "frame * fps_base / fps", ("render.fps", "render.fps_base"))
 
 
 # -- colour transforms ---------------------------------------------------------------------------------------------
