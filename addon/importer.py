@@ -10,7 +10,7 @@ from ..mtlx_core.errors import MtlxError, Severity
 from ..mtlx_core.library import load_library
 from ..mtlx_core.read import read_file
 from ..mtlx_core.validate import validate_document
-from .map.plan import plan_document
+from .map.plan import DOCUMENT_KEY, plan_document
 from .options import ImportOptions, ImportReport
 
 
@@ -43,6 +43,11 @@ def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[I
     with _rollback_on_failure():
         result = build_plan(plan)
     report.warnings += result.warnings
+    top_level = [g for k, g in result.groups.items() if "/" not in k or k == DOCUMENT_KEY]
+    from ..mtlx_core.write import to_string
+    from .exporter import record_source
+
+    report.source = record_source(to_string(doc), path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
     report.node_groups = [g.name for k, g in result.groups.items() if not k.startswith("mx/")]
     report.nodes = result.node_count

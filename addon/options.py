@@ -24,10 +24,12 @@ class ImportReport:
     unsupported: list[dict[str, str]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
+    source: str = ""  # the text datablock recording the source document (export starts from it)
 
     def as_dict(self) -> dict:
         return {
-            "file": self.file, "materials": self.materials, "node_groups": self.node_groups, "nodes": self.nodes,
-            "max_depth": self.max_depth, "unsupported": self.unsupported, "warnings": self.warnings,
+            "file": self.file, "source": self.source, "materials": self.materials, "node_groups": self.node_groups,
+            "nodes": self.nodes, "max_depth": self.max_depth, "unsupported": self.unsupported,
+            "warnings": self.warnings,
             "errors": self.errors,
         }

@@ -79,11 +79,6 @@ class TreeBuilder:
         group, in_ids, out_ids = self._new_group(tp.name, tp.inputs, tp.outputs)
         for key, value in tp.props.items():
             group[key] = value
-        strings = {sp.name: sp.attrs for sp in tp.inputs if not sp.socket_type}
-        if strings:
-            import json
-
-            group["mtlx_property_inputs"] = json.dumps(strings)
         self._interfaces[tp.key] = (group, in_ids, out_ids)
         self.result.groups[tp.key] = group
         if tp.props.get("mtlx_placeholder"):
@@ -180,7 +175,7 @@ class TreeBuilder:
         if cached is not None:
             return cached
         in_types, out_types = np_.interface or ({}, {})
-        inputs = [SocketPlan(n, t, socket_type(t)) for n, t in in_types.items()]
+        inputs = [SocketPlan(n, t, socket_type(t), np_.interface_defaults.get(n)) for n, t in in_types.items()]
         outputs = [SocketPlan(n, t, socket_type(t)) for n, t in out_types.items()]
         group, in_ids, out_ids = self._new_group(f"mx/{nodedef_name}", inputs, outputs)
         group["mtlx_nodedef"] = nodedef_name

@@ -18,9 +18,10 @@ from typing import Any
 
 from ...mtlx_core.errors import Issue, MtlxError, Severity
 from ...mtlx_core.library import Library
-from ...mtlx_core.model import Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
+from ...mtlx_core.model import Comment, Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
 from ...mtlx_core.resolve import Resolver, resolved_filename
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
+from ...mtlx_core.write import to_string
 from .recipe import Recipe, port_types, recipe_for
 from .types import is_property_only, socket_type
 
@@ -54,6 +55,8 @@ class NodePlan:
     label: str = ""
     # Port types of the nodedef, by name: a multi-node recipe's group interface is made from them.
     interface: tuple[dict[str, str], dict[str, str]] | None = None
+    # The nodedef's defaults: a multi-node recipe's group interface starts from them (unset inputs read these).
+    interface_defaults: dict[str, Value] = field(default_factory=dict)
 
 
 @dataclass
@@ -88,16 +91,25 @@ class ImportPlan:
 
 
 def element_props(el: Element) -> dict[str, Any]:
-    """What export needs back and Blender can't hold: the element's own attributes and its ports', in order."""
-    props: dict[str, Any] = {
+    """What export needs back and Blender can't hold: the element's attributes in order, and the layout of its
+    children in order: ports with their attributes, markers for child nodes and graphs (Blender holds those),
+    comments, and any other element (tokens, backdrops, unknown kinds) as its XML."""
+    layout: list[list[Any]] = []
+    for c in el.children:
+        if isinstance(c, Comment):
+            layout.append(["comment", c.text])
+        elif isinstance(c, (Input, Output)):
+            layout.append([c.tag, list(c.attrs.items())])
+        elif isinstance(c, (Node, NodeGraph)):
+            layout.append(["ref", c.name])
+        else:
+            layout.append(["xml", to_string(c)])
+    return {
         "mtlx_category": el.tag,
         "mtlx_name_path": el.name_path,
         "mtlx_attrs": json.dumps(list(el.attrs.items())),
+        "mtlx_children": json.dumps(layout),
     }
-    ports = [list(c.attrs.items()) for c in el.children if isinstance(c, Port) and not isinstance(c, NodeGraph)]
-    if ports:
-        props["mtlx_ports"] = json.dumps(ports)
-    return props
 
 
 class Planner:
@@ -200,6 +212,8 @@ class Planner:
             node.kind = node.kind if node.kind == "output" else "recipe"
             node.recipe = recipe
             node.interface = port_types(nodedef)
+            node.interface_defaults = {i.name: v for i in nodedef.inputs()
+                                       if "value" in i.attrs and (v := self._value(i)) is not None}
             if not recipe.exact:
                 self._issue(Severity.INFO, f"'{el.category}' maps to Blender approximately: {recipe.note}", el)
         elif nodedef is not None and self.library.implementation_graph(nodedef) is not None:

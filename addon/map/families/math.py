@@ -1,37 +1,347 @@
-"""Arithmetic: add, subtract, multiply, divide (float, color3, vector2/3 and their float-broadcast variants)."""
+"""Math: arithmetic, rounding, trigonometry, powers, clamps and vector products, exact to MaterialX.
+
+Blender's Math node computes what MaterialX's float nodes do, but its vector counterparts don't cover everything,
+so this module also has a small recipe builder (``RecipeBuilder``) that makes per-component and multi-node
+recipes readable. The traps it guards against, each measured with Cycles:
+
+* Vector Math MODULO is truncated (fmod); MaterialX ``modulo`` is floored: ``x - y*floor(x/y)``.
+* Math ROUND is ``floor(x + 0.5)``; MaterialX ``round`` rounds halves away from zero (OSL/C ``round``).
+* Blender has no vector arcsine, arccosine, arctangent2, exponent, logarithm or square root: those run per
+  component through Separate/Combine XYZ.
+* A vector2 travels as a 3D vector with z = 0. Operations with ``f(0, …) != 0`` (cos, exp, pow(0, 0), adding a
+  float, clamping to a float range, …) would make z non-zero, so their vector2 recipes multiply by (1, 1, 0).
+* color4/vector4 lose their 4th channel in Blender sockets: their component-wise recipes are marked inexact.
+
+Domain errors differ by design and are not counted as inexact: where MaterialX gives inf or nan (x/0, sqrt of a
+negative, ln of a non-positive, asin outside [-1, 1], pow of a negative base to a fractional power, normalize of
+a zero vector), Cycles' safe operators return 0 or a clamped value.
+
+Blender leaves a node's unlinked sockets at Blender's own defaults (Math's second value is 0.5), and the planner
+gives recipe nodes only the values their instance sets. So a one-node recipe writes the nodedef's defaults into
+its sockets, and a multi-node recipe (a shared group) gets them as its interface defaults (plan.py).
+"""
 
 from __future__ import annotations
 
+import math as pymath
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
 from ....mtlx_core.model import NodeDef
-from ..recipe import Entry, Recipe, port_types, register, single
+from ....mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
+from ..recipe import BNode, Entry, Recipe, SocketRef, port_types, register
 
-_FLOAT_LIKE = frozenset({"float"})
-_VECTOR_LIKE = frozenset({"color3", "vector2", "vector3"})
+SCALAR_TYPES = frozenset({"float", "integer", "boolean"})
+# Channels Blender computes for each vector-like type (its sockets hold 3 floats).
+CHANNELS = {"vector2": 2, "vector3": 3, "color3": 3, "color4": 3, "vector4": 3}
+LOSSY_TYPES = frozenset({"color4", "vector4"})
+LOSSY_NOTE = "Blender sockets carry three channels, so the 4th (alpha or w) is dropped"
+
+# Socket identifiers whose default_value is a 3D vector or an RGBA colour; every other mapped socket is a float.
+_VECTOR_SOCKETS = frozenset({"Vector", "Vector_001", "Vector_002", "A_Vector", "B_Vector", "Factor_Vector",
+                             "Center", "Axis", "Rotation"})
+_COLOR_SOCKETS = frozenset({"A_Color", "B_Color", "Color"})
+_NO_DEFAULT_NODES = frozenset({"NodeReroute"})  # its socket retypes itself; it holds no value anyway
 
 
-def _binary(float_op: str, vector_op: str):
-    """Math for float, Vector Math for 3-component types. A float second operand (the ``FA`` nodedefs) is
-    linked into a vector socket, which Blender broadcasts to (x, x, x): exactly MaterialX's meaning."""
+@dataclass(frozen=True)
+class In:
+    """An operand read from the MaterialX input of this name."""
+
+    name: str
+
+
+Operand = In | tuple | float | int | bool  # In, a (node key, output identifier) SocketRef, or a constant
+
+
+def _is_ref(x: Any) -> bool:
+    return isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str)
+
+
+def socket_value(identifier: str, value: Value) -> Value:
+    """A MaterialX value (or constant) shaped for a Blender input socket: float, 3D vector or RGBA."""
+    if identifier in _VECTOR_SOCKETS or identifier in _COLOR_SOCKETS:
+        width = 4 if identifier in _COLOR_SOCKETS else 3
+        if not isinstance(value, tuple):
+            return (float(value),) * 3 + ((1.0,) if width == 4 else ())  # a float broadcasts, as a link does
+        padded = tuple(float(v) for v in value[:3]) + (0.0,) * (3 - min(len(value), 3))
+        return padded + ((float(value[3]) if len(value) > 3 else 1.0,) if width == 4 else ())
+    return float(value[0]) if isinstance(value, tuple) else float(value)
+
+
+def nodedef_default(nd: NodeDef, name: str) -> Value | None:
+    port = nd.input(name)
+    if port is None or port.type in CLOSURE_TYPES or "value" not in port.attrs:
+        return None
+    try:
+        return parse_value(port.type, port.attrs["value"])
+    except MtlxValueError:
+        return None
+
+
+class RecipeBuilder:
+    """Collects the nodes of one recipe. Node methods return the SocketRef of the node's main output."""
+
+    def __init__(self, nd: NodeDef):
+        self.nd = nd
+        self.ins, self.outs = port_types(nd)
+        self._nodes: list[BNode] = []
+        self._links: list[tuple[SocketRef, SocketRef]] = []
+        self._inputs: dict[str, list[SocketRef]] = {}
+
+    def node(self, bl_idname: str, props: Mapping[str, Any] | None = None, **wires: Operand) -> str:
+        key = f"n{len(self._nodes)}"
+        defaults: dict[str, Any] = {}
+        for ident, src in wires.items():
+            if isinstance(src, In):
+                self._inputs.setdefault(src.name, []).append((key, ident))
+                value = nodedef_default(self.nd, src.name)
+                if value is not None and bl_idname not in _NO_DEFAULT_NODES:
+                    defaults[ident] = socket_value(ident, value)
+            elif _is_ref(src):
+                self._links.append((src, (key, ident)))
+            else:
+                defaults[ident] = socket_value(ident, src)
+        self._nodes.append(BNode(key, bl_idname, MappingProxyType(dict(props or {})), MappingProxyType(defaults)))
+        return key
+
+    def math(self, op: str, a: Operand, b: Operand | None = None, c: Operand | None = None) -> SocketRef:
+        wires = {k: v for k, v in (("Value", a), ("Value_001", b), ("Value_002", c)) if v is not None}
+        return self.node("ShaderNodeMath", {"operation": op, "use_clamp": False}, **wires), "Value"
+
+    def vmath(self, op: str, a: Operand, b: Operand | None = None, c: Operand | None = None,
+              output: str = "Vector") -> SocketRef:
+        wires = {k: v for k, v in (("Vector", a), ("Vector_001", b), ("Vector_002", c)) if v is not None}
+        return self.node("ShaderNodeVectorMath", {"operation": op}, **wires), output
+
+    def mix(self, mtype: str, factor: Operand, a: Operand, b: Operand, per_channel: bool = False) -> SocketRef:
+        """Blender Mix: ``a`` at factor 0, ``b`` at factor 1, unclamped (measured exact at 0 and 1)."""
+        if mtype in SCALAR_TYPES:
+            props, suffix = {"data_type": "FLOAT", "clamp_factor": False}, "Float"
+        else:  # colours too: Color sockets clamp constants to >= 0, Vector sockets don't (and have per-channel)
+            props = {"data_type": "VECTOR", "factor_mode": "NON_UNIFORM" if per_channel else "UNIFORM",
+                     "clamp_factor": False}
+            suffix = "Vector"
+        fac = "Factor_Vector" if per_channel else "Factor_Float"
+        wires = {fac: factor, f"A_{suffix}": a, f"B_{suffix}": b}
+        return self.node("ShaderNodeMix", props, **wires), f"Result_{suffix}"
+
+    def label(self, ref: SocketRef, text: str) -> None:
+        """Give a recipe node a header label (an RNA property, set like the others)."""
+        i = next(i for i, n in enumerate(self._nodes) if n.key == ref[0])
+        node = self._nodes[i]
+        self._nodes[i] = BNode(node.key, node.bl_idname, MappingProxyType({**node.props, "label": text}),
+                               node.defaults)
+
+    def zero_z(self, ref: SocketRef) -> SocketRef:
+        """Keep the vector2 convention (z = 0) after an operation that would set z."""
+        return self.vmath("MULTIPLY", ref, (1.0, 1.0, 0.0))
+
+    def separate(self, src: Operand, channels: int) -> list[SocketRef]:
+        key = self.node("ShaderNodeSeparateXYZ", Vector=src)
+        return [(key, s) for s in ("X", "Y", "Z")[:channels]]
+
+    def combine(self, parts: list[Operand]) -> SocketRef:
+        return self.node("ShaderNodeCombineXYZ", **dict(zip(("X", "Y", "Z"), parts, strict=False))), "Vector"
+
+    def recipe(self, outputs: Mapping[str, SocketRef], exact: bool = True, note: str = "", hook: str = "") -> Recipe:
+        if not exact and not note:
+            raise ValueError("an inexact recipe needs a note saying why")
+        inputs = MappingProxyType({k: tuple(v) for k, v in self._inputs.items()})
+        return Recipe(nodes=tuple(self._nodes), inputs=inputs, outputs=MappingProxyType(dict(outputs)),
+                      links=tuple(self._links), exact=exact, note=note, hook=hook)
+
+
+def finish(b: RecipeBuilder, ref: SocketRef, out_type: str, hook: str = "") -> Recipe:
+    """The recipe with output ``out``, marked inexact for 4-channel types."""
+    lossy = out_type in LOSSY_TYPES or any(t in LOSSY_TYPES for t in b.ins.values())
+    return b.recipe({"out": ref}, exact=not lossy, note=LOSSY_NOTE if lossy else "", hook=hook)
+
+
+# -- component-wise operations ------------------------------------------------------------------------------
+Scalar = Callable[[RecipeBuilder, dict[str, Operand]], SocketRef]
+Vector = Callable[[RecipeBuilder, dict[str, Operand]], SocketRef]
+
+
+def componentwise(b: RecipeBuilder, names: tuple[str, ...], channels: int, scalar: Scalar) -> SocketRef:
+    """Separate every vector operand, apply the scalar recipe per channel, combine (z stays 0 for vector2)."""
+    parts: dict[str, list[Operand]] = {}
+    for name in names:
+        if b.ins[name] in SCALAR_TYPES:
+            parts[name] = [In(name)] * channels
+        else:
+            parts[name] = list(b.separate(In(name), channels))
+    return b.combine([scalar(b, {n: parts[n][i] for n in names}) for i in range(channels)])
+
+
+def elementwise(names: tuple[str, ...], scalar: Scalar, vector: Vector | None = None, z_fix: str = "never"
+                ) -> Callable[[NodeDef], Recipe | None]:
+    """A recipe function for an operation applied per channel, with float operands broadcast (``FA`` variants).
+
+    ``vector`` builds the 3D version from Vector Math; without it the scalar recipe runs per component.
+    ``z_fix``: when the vector2 result needs z forced back to 0: "never", "float" (a float operand, broadcast
+    into z, makes it non-zero) or "always" (the operation maps 0 to non-zero).
+    """
 
     def recipe(nd: NodeDef) -> Recipe | None:
         ins, outs = port_types(nd)
-        t1, t2 = ins.get("in1"), ins.get("in2")
         out = outs.get("out")
-        if out in _FLOAT_LIKE and t1 == t2 == "float":
-            return single("ShaderNodeMath", {"in1": "Value", "in2": "Value_001"}, {"out": "Value"},
-                          props={"operation": float_op, "use_clamp": False})
-        if out in _VECTOR_LIKE and t1 == out and t2 in (out, "float"):
-            return single("ShaderNodeVectorMath", {"in1": "Vector", "in2": "Vector_001"}, {"out": "Vector"},
-                          props={"operation": vector_op})
-        return None
+        if len(outs) != 1 or any(n not in ins for n in names):
+            return None
+        b = RecipeBuilder(nd)
+        operands: dict[str, Operand] = {n: In(n) for n in names}
+        if out in SCALAR_TYPES:
+            if any(ins[n] not in SCALAR_TYPES for n in names):
+                return None
+            return finish(b, scalar(b, operands), out)
+        if out not in CHANNELS or any(ins[n] not in (out, "float") for n in names):
+            return None
+        if vector is None:
+            return finish(b, componentwise(b, names, CHANNELS[out], scalar), out)
+        ref = vector(b, operands)
+        has_float = any(ins[n] == "float" for n in names)
+        if out == "vector2" and (z_fix == "always" or (z_fix == "float" and has_float)):
+            ref = b.zero_z(ref)
+        return finish(b, ref, out)
 
     return recipe
 
 
+def _math(op: str, *names: str) -> Scalar:
+    return lambda b, o: b.math(op, *(o[n] for n in names))
+
+
+def _vmath(op: str, *names: str) -> Vector:
+    return lambda b, o: b.vmath(op, *(o[n] for n in names))
+
+
+def _unary(float_op: str, vector_op: str | None = None, z_fix: str = "never") -> Callable[[NodeDef], Recipe | None]:
+    return elementwise(("in",), _math(float_op, "in"), _vmath(vector_op, "in") if vector_op else None, z_fix)
+
+
+def _binary(float_op: str, vector_op: str | None = None, z_fix: str = "never") -> Callable[[NodeDef], Recipe | None]:
+    names = ("in1", "in2")
+    return elementwise(names, _math(float_op, *names), _vmath(vector_op, *names) if vector_op else None, z_fix)
+
+
+def _round_scalar(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
+    # trunc(x + 0.5*sign(x)): halves go away from zero, as OSL's round does (Blender's ROUND is floor(x + 0.5)).
+    return b.math("TRUNC", b.math("MULTIPLY_ADD", b.math("SIGN", o["in"]), 0.5, o["in"]))
+
+
+def _round_vector(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
+    # sign(x) * floor(|x| + 0.5): Vector Math has no trunc.
+    floored = b.vmath("FLOOR", b.vmath("ADD", b.vmath("ABSOLUTE", o["in"]), (0.5, 0.5, 0.5)))
+    return b.vmath("MULTIPLY", floored, b.vmath("SIGN", o["in"]))
+
+
+def _modulo_vector(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
+    # x - y*floor(x/y), the floored modulo of GLSL mod(); Vector Math MODULO is truncated.
+    quotient = b.vmath("FLOOR", b.vmath("DIVIDE", o["in1"], o["in2"]))
+    return b.vmath("SUBTRACT", o["in1"], b.vmath("MULTIPLY", quotient, o["in2"]))
+
+
+def _clamp_scalar(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
+    # MINMAX mode is min(max(x, low), high), also when low > high (measured), like GLSL clamp.
+    return b.node("ShaderNodeClamp", {"clamp_type": "MINMAX"}, Value=o["in"], Min=o["low"], Max=o["high"]), "Result"
+
+
+def _clamp_vector(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
+    return b.vmath("MINIMUM", b.vmath("MAXIMUM", o["in"], o["low"]), o["high"])
+
+
+def _ln_scalar(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
+    return b.math("LOGARITHM", o["in"], pymath.e)  # log(x)/log(e): within 1 ulp of log(x)
+
+
+def _reduce(op: str, names: tuple[str, ...], output: str) -> Callable[[NodeDef], Recipe | None]:
+    """Vector products and lengths. A vector4 reaches Blender without its w, so it reduces over x, y, z
+    (marked inexact)."""
+
+    def recipe(nd: NodeDef) -> Recipe | None:
+        ins, outs = port_types(nd)
+        if any(ins.get(n) not in ("vector2", "vector3", "vector4") for n in names) or len(outs) != 1:
+            return None
+        b = RecipeBuilder(nd)
+        return finish(b, b.vmath(op, *(In(n) for n in names), output=output), outs["out"])
+
+    return recipe
+
+
+# -- closures: MaterialX adds and weights BSDF/EDF/VDF and shaders too ----------------------------------------
+SHADER_CLOSURES = frozenset({"BSDF", "EDF", "VDF", "surfaceshader", "volumeshader"})  # not displacement
+CLAMPED_NOTE = "Blender's Mix Shader clamps the weight to [0, 1]"
+
+
+def _closure_add(nd: NodeDef) -> Recipe | None:
+    ins, outs = port_types(nd)
+    if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") != outs["out"]:
+        return None
+    b = RecipeBuilder(nd)
+    key = b.node("ShaderNodeAddShader", Shader=In("in1"), Shader_001=In("in2"))
+    return b.recipe({"out": (key, "Shader")})
+
+
+def _closure_multiply(nd: NodeDef) -> Recipe | None:
+    """A closure times a float weight is a Mix Shader with nothing on the other side. A colour weight has no
+    Blender equivalent (a Mix Shader factor is one float), so those nodedefs stay unsupported."""
+    ins, outs = port_types(nd)
+    if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") != "float":
+        return None
+    b = RecipeBuilder(nd)
+    key = b.node("ShaderNodeMixShader", Fac=In("in2"), Shader_001=In("in1"))
+    return b.recipe({"out": (key, "Shader")}, exact=False, note=CLAMPED_NOTE)
+
+
+def first_of(*fns: Callable[[NodeDef], Recipe | None]) -> Callable[[NodeDef], Recipe | None]:
+    def recipe(nd: NodeDef) -> Recipe | None:
+        return next((r for r in (fn(nd) for fn in fns) if r is not None), None)
+
+    return recipe
+
+
+ENTRIES = (
+    Entry("add", first_of(_closure_add, _binary("ADD", "ADD", z_fix="float")), doc="Math/Vector Math Add; Add Shader"),
+    Entry("subtract", _binary("SUBTRACT", "SUBTRACT", z_fix="float"), doc="Math/Vector Math Subtract"),
+    Entry("multiply", first_of(_closure_multiply, _binary("MULTIPLY", "MULTIPLY")),
+          doc="Math/Vector Math Multiply; a closure by a float weight: Mix Shader"),
+    Entry("divide", _binary("DIVIDE", "DIVIDE"), doc="Math/Vector Math Divide (x/0 gives 0)"),
+    Entry("modulo", elementwise(("in1", "in2"), _math("FLOORED_MODULO", "in1", "in2"), _modulo_vector),
+          doc="Math Floored Modulo; vectors x - y*floor(x/y)"),
+    Entry("power", _binary("POWER", "POWER", z_fix="always"), doc="Math/Vector Math Power"),
+    Entry("max", _binary("MAXIMUM", "MAXIMUM", z_fix="float"), doc="Math/Vector Math Maximum"),
+    Entry("min", _binary("MINIMUM", "MINIMUM", z_fix="float"), doc="Math/Vector Math Minimum"),
+    Entry("absval", _unary("ABSOLUTE", "ABSOLUTE"), doc="Math/Vector Math Absolute"),
+    Entry("sign", _unary("SIGN", "SIGN"), doc="Math/Vector Math Sign"),
+    Entry("floor", _unary("FLOOR", "FLOOR"), doc="Math/Vector Math Floor"),
+    Entry("ceil", _unary("CEIL", "CEIL"), doc="Math/Vector Math Ceil"),
+    Entry("fract", _unary("FRACT", "FRACTION"), doc="Math Fract / Vector Math Fraction"),
+    Entry("round", elementwise(("in",), _round_scalar, _round_vector), doc="halves away from zero"),
+    Entry("sin", _unary("SINE", "SINE"), doc="Math/Vector Math Sine"),
+    Entry("cos", _unary("COSINE", "COSINE", z_fix="always"), doc="Math/Vector Math Cosine"),
+    Entry("tan", _unary("TANGENT", "TANGENT"), doc="Math/Vector Math Tangent"),
+    Entry("asin", _unary("ARCSINE"), doc="Math Arcsine, per component"),
+    Entry("acos", _unary("ARCCOSINE"), doc="Math Arccosine, per component"),
+    Entry("atan2", elementwise(("iny", "inx"), _math("ARCTAN2", "iny", "inx")), doc="Math Arctan2(iny, inx)"),
+    Entry("sqrt", _unary("SQRT"), doc="Math Square Root, per component"),
+    Entry("exp", _unary("EXPONENT"), doc="Math Exponent, per component"),
+    Entry("ln", elementwise(("in",), _ln_scalar), doc="Math Logarithm base e, per component"),
+    Entry("invert", elementwise(("amount", "in"), _math("SUBTRACT", "amount", "in"),
+                                _vmath("SUBTRACT", "amount", "in"), z_fix="float"), doc="amount - in"),
+    Entry("clamp", elementwise(("in", "low", "high"), _clamp_scalar, _clamp_vector, z_fix="float"),
+          doc="Clamp (Min Max); vectors max then min"),
+    Entry("magnitude", _reduce("LENGTH", ("in",), "Value"), doc="Vector Math Length"),
+    Entry("normalize", _reduce("NORMALIZE", ("in",), "Vector"), doc="Vector Math Normalize"),
+    Entry("distance", _reduce("DISTANCE", ("in1", "in2"), "Value"), doc="Vector Math Distance"),
+    Entry("dotproduct", _reduce("DOT_PRODUCT", ("in1", "in2"), "Value"), doc="Vector Math Dot Product"),
+    Entry("crossproduct", _reduce("CROSS_PRODUCT", ("in1", "in2"), "Vector"), doc="Vector Math Cross Product"),
+)
+
+
 def register_family() -> None:
-    register(
-        Entry("add", _binary("ADD", "ADD"), family="math"),
-        Entry("subtract", _binary("SUBTRACT", "SUBTRACT"), family="math"),
-        Entry("multiply", _binary("MULTIPLY", "MULTIPLY"), family="math"),
-        Entry("divide", _binary("DIVIDE", "DIVIDE"), family="math"),
-    )
+    from . import math_more  # imported here: it builds on this module
+
+    register(*(Entry(e.category, e.recipe, doc=e.doc, family="math") for e in ENTRIES))
+    math_more.register_family()

@@ -1,0 +1,151 @@
+"""The export pipeline: gather (bpy) -> unmap (table in reverse) -> optional flatten -> atomic write.
+
+An import records its source document in a text datablock (``<file> (MaterialX source)``) and names it on every
+material and node group it made. Exporting those starts from that document, so what Blender doesn't hold (node
+definitions, looks, comments, includes, document attributes) comes back in place; each top-level element
+Blender does hold is replaced by its export. Anything else starts a new MaterialX 1.39 document.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+
+from ..mtlx_core.errors import MtlxError
+from ..mtlx_core.library import load_library
+from ..mtlx_core.model import Document, Element, Node
+from ..mtlx_core.read import read_string
+from ..mtlx_core.write import write_file
+from .gather import GTree, gather
+from .map.unmap import GROUP_OUT, Unmapper, mtlx_name
+
+SOURCE_KEY = "mtlx_source"  # custom property on imported datablocks: the text datablock holding the source
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    surface: str = "open_pbr"  # Principled BSDF exports as open_pbr_surface, or standard_surface
+    flatten: bool = False  # pass the result through the core flattener, for tools that can't read nesting
+    search_paths: tuple[str, ...] = ()
+    texture_paths: str = "relative"  # "relative" to the exported file, or "absolute"
+    backup: bool = False
+
+
+@dataclass
+class ExportReport:
+    file: str
+    nodegraphs: list[str] = field(default_factory=list)
+    materials: list[str] = field(default_factory=list)
+    unsupported: list[dict[str, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"file": self.file, "nodegraphs": self.nodegraphs, "materials": self.materials,
+                "unsupported": self.unsupported, "warnings": self.warnings, "errors": self.errors}
+
+
+def record_source(text: str, filename: str, datablocks) -> str:
+    """Keep an imported document's source so export can give back what Blender doesn't hold; returns the name
+    of the text datablock holding it."""
+    block = bpy.data.texts.new(f"{Path(filename).name} (MaterialX source)")
+    block.from_string(text)
+    block["mtlx_filename"] = str(filename)
+    for db in datablocks:
+        db[SOURCE_KEY] = block.name
+    return block.name
+
+
+def imported_from(source: str) -> tuple[list, list]:
+    """The materials and top-level node groups one import made (by the name of its source record)."""
+    materials = [m for m in bpy.data.materials if m.get(SOURCE_KEY) == source]
+    groups = [g for g in bpy.data.node_groups if g.get(SOURCE_KEY) == source]
+    return materials, groups
+
+
+def _base_document(datablocks, source: str | None) -> Document:
+    sources = {source} if source else {db.get(SOURCE_KEY) for db in datablocks}
+    if len(sources) == 1 and None not in sources:
+        block = bpy.data.texts.get(next(iter(sources)))
+        if block is not None:
+            try:
+                return read_string(block.as_string(), block.get("mtlx_filename"))
+            except MtlxError:
+                pass  # the recorded source was edited into something unreadable: start afresh
+    return Document("materialx", {"version": "1.39"})
+
+
+def _put(doc: Document, element: Element, placed: set[str], report: ExportReport) -> None:
+    """Replace the top-level element of the same name in place, or append. A name already exported this time
+    (a node group selected and also used by a selected material) is written once."""
+    element.parent.remove(element)
+    old = doc.child(element.name)
+    if element.name in placed:
+        if old is not None and old != element:
+            report.warnings.append(f"'{element.name}' is used with different values in two places; the first "
+                                   "use is exported (MaterialX needs distinct names for distinct nodegraphs)")
+        return
+    if old is not None:
+        index = doc.children.index(old)
+        doc.remove(old)
+        doc.add(element, index)
+    else:
+        doc.add(element)
+    placed.add(element.name)
+
+
+def export_materialx(path: str | Path, materials=(), node_groups=(), options: ExportOptions | None = None,
+                     source: str | None = None) -> ExportReport:
+    """Export materials and node groups to one MaterialX document at `path` (written atomically).
+
+    ``source``: the name of an import's source record (see ``imported_from``) to start from; by default the
+    record the datablocks share, if they share one.
+    """
+    options = options or ExportOptions()
+    report = ExportReport(file=str(path))
+    library = load_library(options.search_paths)
+    trees = gather(materials, node_groups)
+    from .map.reverse import reverse_node  # the table read backwards, for nodes that never were MaterialX
+
+    unmapper = Unmapper(trees, library, reverse=lambda n: reverse_node(n, library, options.surface))
+    doc = _base_document([*materials, *node_groups], source)
+    scratch = Document()
+    placed: set[str] = set()
+    for group in node_groups:
+        tree = trees[group.name]
+        name = group.get("mtlx_name_path", group.name).rsplit("/", 1)[-1]
+        _put(doc, unmapper.graph_element(tree, name, scratch), placed, report)
+        report.nodegraphs.append(name)
+    for mat in materials:
+        tree = trees.get(f"material:{mat.name}")
+        if tree is not None:
+            _export_material_tree(unmapper, tree, mat, doc, scratch, placed, report)
+            report.materials.append(mat.name)
+    report.unsupported = unmapper.report.unsupported
+    report.warnings += [str(i) for i in unmapper.report.issues]
+    if options.flatten:
+        from ..mtlx_core.flatten import flatten_document
+
+        doc = flatten_document(doc, library)
+    write_file(doc, path, backup=options.backup)
+    return report
+
+
+def _export_material_tree(unmapper: Unmapper, tree: GTree, mat, doc: Document, scratch: Document,
+                          placed: set[str], report: ExportReport) -> None:
+    """A material's tree is the document scope: its nodes are document-level nodes, its groups top-level
+    nodegraphs, its Material Output the surfacematerial."""
+    for node in tree.nodes:
+        if node.bl_idname in ("NodeReroute", "NodeFrame", GROUP_OUT) or unmapper.generated(node):
+            continue
+        if unmapper.is_nested_graph(node):
+            el = unmapper.graph_element(unmapper.trees[node.group], mtlx_name(node), scratch, node, tree)
+        else:
+            el = unmapper.node_element(tree, node, scratch)
+        if el is None:
+            continue
+        if isinstance(el, Node) and el.tag == "surfacematerial" and not node.custom.get("mtlx_attrs"):
+            el.set("name", mat.name)
+        _put(doc, el, placed, report)

@@ -1,0 +1,158 @@
+"""Gather Blender node trees into plain Python records: the first step of export (gather -> unmap -> write).
+
+The records hold no bpy handles, so unmapping them into MaterialX is pure Python and testable without Blender.
+Trees are walked with an explicit work list, so groups nested to any depth are gathered once each; a group
+used twice is gathered once and instanced twice.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+# RNA properties that select what a native node computes; the reverse table matches on them.
+_SELECTING_PROPS = ("operation", "data_type", "blend_type", "interpolation_type", "mode", "convert_from",
+                    "convert_to", "vector_type", "space", "uv_map", "attribute_name", "attribute_type",
+                    "clamp_factor", "clamp_result", "use_clamp", "extension", "interpolation", "projection",
+                    "distribution", "subsurface_method", "component", "target")
+_SKIP_SOCKETS = frozenset({"__extend__"})
+
+
+@dataclass
+class GSocket:
+    identifier: str
+    name: str
+    kind: str  # socket.type: VALUE, RGBA, VECTOR, SHADER, INT, BOOLEAN, …
+    value: Any = None  # default_value as floats / tuples, None for shaders
+    enabled: bool = True
+    links: list[tuple[str, str]] = field(default_factory=list)  # (from node name, from socket identifier)
+
+
+@dataclass
+class GNode:
+    name: str
+    bl_idname: str
+    label: str = ""
+    location: tuple[float, float] = (0.0, 0.0)
+    props: dict[str, Any] = field(default_factory=dict)
+    custom: dict[str, Any] = field(default_factory=dict)
+    inputs: list[GSocket] = field(default_factory=list)
+    outputs: list[GSocket] = field(default_factory=list)
+    group: str | None = None  # name of the gathered tree a group node instances
+    image: dict[str, Any] | None = None  # filepath and colour space of an Image Texture node
+
+    def input(self, identifier: str) -> GSocket | None:
+        return next((s for s in self.inputs if s.identifier == identifier), None)
+
+    def output(self, identifier: str) -> GSocket | None:
+        return next((s for s in self.outputs if s.identifier == identifier), None)
+
+
+@dataclass
+class GInterfaceSocket:
+    identifier: str
+    name: str
+    in_out: str
+    socket_type: str
+    default: Any = None
+
+
+@dataclass
+class GTree:
+    name: str
+    kind: str  # "group" | "material"
+    custom: dict[str, Any] = field(default_factory=dict)
+    interface: list[GInterfaceSocket] = field(default_factory=list)
+    nodes: list[GNode] = field(default_factory=list)
+
+    def node(self, name: str) -> GNode | None:
+        return next((n for n in self.nodes if n.name == name), None)
+
+    def inputs(self) -> list[GInterfaceSocket]:
+        return [s for s in self.interface if s.in_out == "INPUT"]
+
+    def outputs(self) -> list[GInterfaceSocket]:
+        return [s for s in self.interface if s.in_out == "OUTPUT"]
+
+
+def _plain(value: Any) -> Any:
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    try:
+        return tuple(float(v) for v in value)
+    except TypeError:
+        return None
+
+
+def _custom(id_or_node) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key in id_or_node.keys():  # noqa: SIM118 (bpy ID properties iterate only through keys())
+        if key.startswith("mtlx_"):
+            value = id_or_node[key]
+            out[key] = value.to_dict() if hasattr(value, "to_dict") else value
+    return out
+
+
+def _gather_node(node) -> GNode:
+    g = GNode(node.name, node.bl_idname, node.label, (float(node.location[0]), float(node.location[1])))
+    for prop in _SELECTING_PROPS:
+        if hasattr(node, prop):
+            value = getattr(node, prop)
+            g.props[prop] = value if isinstance(value, (str, bool, int, float)) else getattr(value, "name", value)
+    g.custom = _custom(node)
+    for sock in node.inputs:
+        if sock.identifier in _SKIP_SOCKETS:
+            continue
+        gs = GSocket(sock.identifier, sock.name, sock.type, _plain(getattr(sock, "default_value", None)),
+                     sock.enabled)
+        gs.links = [(lk.from_node.name, lk.from_socket.identifier) for lk in sock.links if not lk.is_muted]
+        g.inputs.append(gs)
+    for sock in node.outputs:
+        if sock.identifier not in _SKIP_SOCKETS:
+            g.outputs.append(GSocket(sock.identifier, sock.name, sock.type, None, sock.enabled))
+    if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
+        g.group = node.node_tree.name
+    if node.bl_idname == "ShaderNodeTexImage" and node.image is not None:
+        img = node.image
+        g.image = {"filepath": img.filepath, "colorspace": img.colorspace_settings.name,
+                   "source": img.source}
+    return g
+
+
+def gather_tree(tree, name: str, kind: str, custom: dict[str, Any]) -> tuple[GTree, list]:
+    """One tree; returns it and the node groups it instances (to gather next)."""
+    gt = GTree(name, kind, custom)
+    if kind == "group":
+        for item in tree.interface.items_tree:
+            if item.item_type != "SOCKET":
+                continue
+            gt.interface.append(GInterfaceSocket(item.identifier, item.name, item.in_out, item.socket_type,
+                                                 _plain(getattr(item, "default_value", None))))
+    children = []
+    for node in tree.nodes:
+        gt.nodes.append(_gather_node(node))
+        if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
+            children.append(node.node_tree)
+    return gt, children
+
+
+def gather(materials=(), groups=()) -> dict[str, GTree]:
+    """Gather materials and node groups, and every group they use, each once. Keys: material names prefixed
+    with ``material:``, group datablock names as they are."""
+    out: dict[str, GTree] = {}
+    work: list = []
+    for mat in materials:
+        if mat.node_tree is None:
+            continue
+        gt, children = gather_tree(mat.node_tree, mat.name, "material", _custom(mat))
+        out[f"material:{mat.name}"] = gt
+        work.extend(children)
+    work.extend(groups)
+    while work:
+        group = work.pop()
+        if group.name in out:
+            continue
+        gt, children = gather_tree(group, group.name, "group", _custom(group))
+        out[group.name] = gt
+        work.extend(children)
+    return out

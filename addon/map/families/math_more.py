@@ -1,0 +1,231 @@
+"""Math, continued: conditionals, logic, mix, dot, rotations, normal maps and space transforms.
+
+Conditionals select with a Mix node whose factor is exactly 0 or 1 (Blender's Mix returns A or B bit-exactly
+there, measured). The comparisons are strict: Math COMPARE treats values within about 1.2e-7 as equal, so
+``ifequal`` tests ``!(a < b) && !(a > b)`` instead. Booleans are Bool sockets, which Cycles carries as 0/1 and
+fills from a float by ``x > 0``; integers are Int sockets, which truncate a float. Both hold the float results
+of Math nodes exactly.
+
+Left to the standard library's nodegraphs (exact once their nodes map): ``switch``, ``safepower``,
+``trianglewave``, ``place2d``, ``UsdTransform2d``, ``reflect`` and ``refract`` (Blender's Vector Math versions
+normalise the normal; MaterialX's don't). Unsupported: everything on matrices (``creatematrix``,
+``determinant``, ``invertmatrix``, ``transformmatrix``, ``transpose`` and the matrix variants of the arithmetic
+nodes), since shader trees have no matrix sockets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ....mtlx_core.model import NodeDef
+from ...build.hooks import hook
+from ..recipe import Entry, Recipe, port_types, register
+from .math import CHANNELS, CLAMPED_NOTE, SCALAR_TYPES, SHADER_CLOSURES, In, RecipeBuilder, finish
+
+
+# -- conditionals -------------------------------------------------------------------------------------------
+def _selector(b: RecipeBuilder, category: str) -> tuple[Any, bool]:
+    """(0/1 factor, whether 1 means in1)."""
+    v1, v2 = In("value1"), In("value2")
+    if category == "ifgreater":
+        return b.math("GREATER_THAN", v1, v2), True
+    if category == "ifgreatereq":
+        return b.math("LESS_THAN", v1, v2), False
+    return b.math("ADD", b.math("LESS_THAN", v1, v2), b.math("GREATER_THAN", v1, v2)), False  # 1: not equal
+
+
+def _conditional(category: str) -> Callable[[NodeDef], Recipe | None]:
+    def recipe(nd: NodeDef) -> Recipe | None:
+        ins, outs = port_types(nd)
+        out = outs.get("out")
+        if any(ins.get(v) not in SCALAR_TYPES for v in ("value1", "value2")):
+            return None
+        b = RecipeBuilder(nd)
+        factor, picks_in1 = _selector(b, category)
+        if out == "boolean" and "in1" not in ins:  # the comparison itself is the output
+            return finish(b, factor if picks_in1 else b.math("SUBTRACT", 1.0, factor), out)
+        if out not in SCALAR_TYPES and out not in CHANNELS:
+            return None
+        a, c = (In("in2"), In("in1")) if picks_in1 else (In("in1"), In("in2"))
+        return finish(b, b.mix(out, factor, a, c), out)
+
+    return recipe
+
+
+# -- logic (booleans arrive as 0/1) ------------------------------------------------------------------------
+def _logic(build: Callable[[RecipeBuilder], Any]) -> Callable[[NodeDef], Recipe | None]:
+    def recipe(nd: NodeDef) -> Recipe | None:
+        ins, outs = port_types(nd)
+        if outs.get("out") != "boolean" or any(t != "boolean" for t in ins.values()):
+            return None
+        b = RecipeBuilder(nd)
+        return finish(b, build(b), "boolean")
+
+    return recipe
+
+
+# -- mix ----------------------------------------------------------------------------------------------------
+DISPLACEMENT_NOTE = ("MaterialX mixes a displacement's offset and scale separately; Blender mixes the displacement "
+                     "vectors (offset times scale), which differs when both the offsets and the scales differ")
+
+
+def _mix(nd: NodeDef) -> Recipe | None:
+    """MaterialX mix(fg, bg, mix) = bg*(1-mix) + fg*mix: bg is Blender's A, fg its B."""
+    ins, outs = port_types(nd)
+    out = outs.get("out")
+    b = RecipeBuilder(nd)
+    if out in SHADER_CLOSURES and ins.get("mix") == "float":
+        key = b.node("ShaderNodeMixShader", Fac=In("mix"), Shader=In("bg"), Shader_001=In("fg"))
+        return b.recipe({"out": (key, "Shader")}, exact=False, note=CLAMPED_NOTE)
+    if out == "displacementshader" and ins.get("mix") == "float":
+        # The shading family's displacement is the Displacement node's vector (offset times scale).
+        return b.recipe({"out": b.mix("vector3", In("mix"), In("bg"), In("fg"))}, exact=False,
+                        note=DISPLACEMENT_NOTE)
+    if out not in CHANNELS and out != "float":
+        return None
+    per_channel = ins.get("mix") != "float"
+    return finish(b, b.mix(out, In("mix"), In("bg"), In("fg"), per_channel=per_channel), out)
+
+
+# -- dot: an organisational pass-through ----------------------------------------------------------------------
+def _dot(nd: NodeDef) -> Recipe | None:
+    """Closures pass through a Shader Reroute. Data passes through an Add of 0 labelled "dot": a Reroute holds no
+    value (an unlinked one passes 0, measured), and it retypes itself to whatever is linked into it, which leaves
+    the builder's handle on its output socket stale, so the link out of it is silently lost (measured; e.g. a
+    Vector output into a color3 dot)."""
+    _, outs = port_types(nd)
+    out = outs.get("out", "")
+    b = RecipeBuilder(nd)
+    if out in SHADER_CLOSURES or out == "lightshader":
+        key = b.node("NodeReroute", {"socket_idname": "NodeSocketShader"}, Input=In("in"))
+        return b.recipe({"out": (key, "Output")})
+    if out in SCALAR_TYPES:
+        ref = b.math("ADD", In("in"), 0.0)
+    elif out in CHANNELS or out == "displacementshader":  # displacement: the Displacement node's vector
+        ref = b.vmath("ADD", In("in"), (0.0, 0.0, 0.0))
+    else:
+        return None  # strings, filenames and matrices are not sockets
+    b.label(ref, "dot")
+    return finish(b, ref, out)
+
+
+# -- rotations ----------------------------------------------------------------------------------------------
+def _rotate2d(nd: NodeDef) -> Recipe | None:
+    ins, outs = port_types(nd)
+    if ins.get("in") != "vector2" or ins.get("amount") != "float":
+        return None
+    b = RecipeBuilder(nd)
+    # MaterialX turns clockwise by `amount` degrees: Blender's Z rotation inverted. z stays 0.
+    key = b.node("ShaderNodeVectorRotate", {"rotation_type": "Z_AXIS", "invert": True}, Vector=In("in"),
+                 Angle=b.math("RADIANS", In("amount")))
+    return finish(b, (key, "Vector"), outs["out"])
+
+
+def _rotate3d(nd: NodeDef) -> Recipe | None:
+    ins, outs = port_types(nd)
+    if ins.get("in") != "vector3" or ins.get("axis") != "vector3":
+        return None
+    b = RecipeBuilder(nd)
+    # mx_rotate_vector3 uses cross(v, axis), i.e. Rodrigues' formula for -amount: Blender's rotation inverted.
+    key = b.node("ShaderNodeVectorRotate", {"rotation_type": "AXIS_ANGLE", "invert": True}, Vector=In("in"),
+                 Axis=In("axis"), Angle=b.math("RADIANS", In("amount")))
+    return finish(b, (key, "Vector"), outs["out"])
+
+
+# -- normal map ---------------------------------------------------------------------------------------------
+def _normalmap(nd: NodeDef) -> Recipe | None:
+    """mx_normalmap: decode (a zero input reads as flat), scale x and y, then rebuild the vector in the
+    (tangent, bitangent, normal) frame the inputs give and normalise. The planner feeds unset normal, tangent
+    and bitangent from the geometry their defaultgeomprops name (Nworld, Tworld, Bworld), so this is exact
+    where Blender's Normal Map node isn't: its Strength blends normals rather than scaling x and y, it ignores
+    connected frames, and Cycles bends its result to keep reflections valid."""
+    ins, _ = port_types(nd)
+    if ins.get("in") != "vector3" or ins.get("scale") not in ("float", "vector2"):
+        return None
+    b = RecipeBuilder(nd)
+    decoded = b.vmath("MULTIPLY_ADD", In("in"), (2.0, 2.0, 2.0), (-1.0, -1.0, -1.0))
+    nonzero = b.math("GREATER_THAN", b.vmath("DOT_PRODUCT", In("in"), In("in"), output="Value"), 0.0)
+    x, y, z = b.separate(b.mix("vector3", nonzero, (0.0, 0.0, 1.0), decoded), 3)
+    sx, sy = (In("scale"), In("scale")) if ins["scale"] == "float" else b.separate(In("scale"), 2)
+    along_t = b.node("ShaderNodeVectorMath", {"operation": "SCALE"}, Vector=In("tangent"), Scale=b.math(
+        "MULTIPLY", x, sx)), "Vector"
+    along_b = b.node("ShaderNodeVectorMath", {"operation": "SCALE"}, Vector=In("bitangent"), Scale=b.math(
+        "MULTIPLY", y, sy)), "Vector"
+    along_n = b.node("ShaderNodeVectorMath", {"operation": "SCALE"}, Vector=In("normal"), Scale=z), "Vector"
+    total = b.vmath("ADD", b.vmath("ADD", along_t, along_b), along_n)
+    return finish(b, b.vmath("NORMALIZE", total), "vector3")
+
+
+# -- space transforms ---------------------------------------------------------------------------------------
+_SPACES = {"model": "OBJECT", "object": "OBJECT", "world": "WORLD"}
+
+
+def _transform(vector_type: str) -> Callable[[NodeDef], Recipe | None]:
+    def recipe(nd: NodeDef) -> Recipe | None:
+        ins, outs = port_types(nd)
+        if ins.get("in") != "vector3":
+            return None
+        b = RecipeBuilder(nd)
+        key = b.node("ShaderNodeVectorTransform", {"vector_type": vector_type, "convert_from": "WORLD",
+                                                   "convert_to": "WORLD"}, Vector=In("in"))
+        return finish(b, (key, "Vector"), outs["out"], hook="mtlx_math_transform_spaces")
+
+    return recipe
+
+
+@hook("mtlx_math_transform_spaces")
+def _transform_spaces(node: Any, plan_node: Any, warnings: list[str]) -> None:
+    """fromspace/tospace are strings, known per instance only. Like MaterialX's code generators, a pair that
+    isn't object<->world (the same space, an empty or unknown name) leaves the vector as it is."""
+    strings = plan_node.props.get("mtlx_strings") or {}
+    spaces = []
+    for port in ("fromspace", "tospace"):
+        text = str((strings.get(port) or {}).get("value", "")).strip()
+        space = _SPACES.get(text.lower())
+        if space is None and text:
+            warnings.append(f"{plan_node.name}: unknown {port} '{text}'; the vector is passed through")
+        spaces.append(space)
+    if None not in spaces:
+        node.convert_from, node.convert_to = spaces
+
+
+def _expand(nd: NodeDef) -> Recipe | None:
+    return None  # the standard library's nodegraph implements it exactly with mapped nodes
+
+
+def _unsupported(nd: NodeDef) -> Recipe | None:
+    return None  # matrices: shader trees have no matrix sockets
+
+
+ENTRIES = (
+    Entry("ifgreater", _conditional("ifgreater"), doc="Greater Than selects in1 or in2 through a Mix"),
+    Entry("ifgreatereq", _conditional("ifgreatereq"), doc="Less Than selects in2 or in1 through a Mix"),
+    Entry("ifequal", _conditional("ifequal"), doc="strict equality: not less and not greater"),
+    Entry("and", _logic(lambda b: b.math("MULTIPLY", In("in1"), In("in2"))), doc="Math Multiply of 0/1"),
+    Entry("or", _logic(lambda b: b.math("MAXIMUM", In("in1"), In("in2"))), doc="Math Maximum of 0/1"),
+    Entry("not", _logic(lambda b: b.math("SUBTRACT", 1.0, In("in"))), doc="1 - in"),
+    Entry("xor", _logic(lambda b: b.math("ABSOLUTE", b.math("SUBTRACT", In("in1"), In("in2")))), doc="|a - b|"),
+    Entry("mix", _mix, doc="Mix (bg = A, fg = B), Mix Shader for closures"),
+    Entry("dot", _dot, doc="Add 0 labelled dot; a Reroute for closures"),
+    Entry("rotate2d", _rotate2d, doc="Vector Rotate about Z, inverted"),
+    Entry("rotate3d", _rotate3d, doc="Vector Rotate about an axis, inverted"),
+    Entry("normalmap", _normalmap, doc="the tangent frame rebuilt from Vector Math (exact)"),
+    Entry("transformpoint", _transform("POINT"), doc="Vector Transform (point)"),
+    Entry("transformvector", _transform("VECTOR"), doc="Vector Transform (vector)"),
+    Entry("transformnormal", _transform("NORMAL"), doc="Vector Transform (normal)"),
+    *(Entry(c, _expand, doc="expanded from its stdlib nodegraph")
+      for c in ("switch", "safepower", "trianglewave", "place2d", "UsdTransform2d", "reflect", "refract")),
+    *(Entry(c, _unsupported, doc="unsupported: no matrix sockets in shader trees")
+      for c in ("creatematrix", "determinant", "invertmatrix", "transformmatrix", "transpose")),
+)
+_registered = False
+
+
+def register_family() -> None:
+    """Registered by ``math.register_family``; safe to list in FAMILIES too."""
+    global _registered
+    if _registered:
+        return
+    _registered = True
+    register(*(Entry(e.category, e.recipe, doc=e.doc, family="math") for e in ENTRIES))

@@ -1,0 +1,367 @@
+"""Unmap gathered Blender trees into MaterialX elements: the reverse of plan.py, with the same table.
+
+A group node becomes a nested ``<nodegraph>`` inside its parent's graph (never flattened), one per use, so two
+uses of one group keep their own wiring and values. Group Input links become ``interfacename``; links from a
+child group node become ``nodegraph`` + ``output``; links from a node become ``nodename`` (+ ``output`` when the
+node has several outputs).
+
+What came from MaterialX carries its element's attributes and the layout of its children (``mtlx_attrs``,
+``mtlx_children``, see plan.element_props): it is written back in that order with Blender's current links and
+values on top, so an unedited import exports the document it came from and an edited one exports the edit. A
+value that still equals what was read keeps the spelling it was read with. Nodes the importer generated (a
+constant feeding a negative colour, a geometric node feeding a default) fold back into the value or the unset
+input they stand for. Blender nodes that never were MaterialX go through the reverse table (``reverse.py``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ...mtlx_core.errors import Issue, Severity
+from ...mtlx_core.library import Library
+from ...mtlx_core.model import Comment, Element, Input, Output, make_element
+from ...mtlx_core.read import read_string
+from ...mtlx_core.values import CLOSURE_TYPES, format_value, values_equal
+from ..gather import GNode, GSocket, GTree
+from .plan import LOCATION_SCALE
+from .recipe import recipe_for
+from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
+
+GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
+_CONNECTION = ("nodename", "nodegraph", "output", "interfacename", "value")
+_IGNORED = frozenset({GROUP_IN, GROUP_OUT, REROUTE, "NodeFrame"})
+_SOCKET_KINDS = {"NodeSocketFloat": "VALUE", "NodeSocketColor": "RGBA", "NodeSocketVector": "VECTOR",
+                 "NodeSocketInt": "INT", "NodeSocketBool": "BOOLEAN", "NodeSocketShader": "SHADER"}
+
+
+@dataclass
+class UnmapReport:
+    issues: list[Issue] = field(default_factory=list)
+    unsupported: list[dict[str, str]] = field(default_factory=list)
+
+    def warn(self, message: str, where: str) -> None:
+        self.issues.append(Issue(Severity.WARNING, message, name_path=where))
+
+
+@dataclass
+class _Ports:
+    """How one Blender node's sockets carry a MaterialX element's ports."""
+
+    inputs: dict[str, str]  # mtlx input -> socket identifier
+    outputs: dict[str, str]  # mtlx output -> socket identifier
+    types: dict[str, str]  # port name -> mtlx type
+
+
+def _json(raw: Any, default: Any) -> Any:
+    return json.loads(raw) if raw else default
+
+
+def mtlx_name(node: GNode) -> str:
+    """The MaterialX name of a node: what it was read as (Blender may have cut or suffixed it), else its name."""
+    stored = dict(_json(node.custom.get("mtlx_attrs"), [])).get("name")
+    return stored if stored and node.name.startswith(stored[:63]) else node.name
+
+
+class Unmapper:
+    """Turns gathered trees into elements. ``reverse`` maps a native node with no MaterialX record (or None)."""
+
+    def __init__(self, trees: dict[str, GTree], library: Library,
+                 reverse: Callable[[GNode], dict[str, Any] | None] | None = None):
+        self.trees = trees
+        self.library = library
+        self.reverse = reverse
+        self.report = UnmapReport()
+
+    # -- kinds of node ----------------------------------------------------------------------------------------
+    def is_nested_graph(self, node: GNode) -> bool:
+        """A group node standing for a nested nodegraph, not a definition, recipe or placeholder group."""
+        if node.bl_idname != "ShaderNodeGroup" or node.group not in self.trees:
+            return False
+        if node.custom.get("mtlx_category") not in (None, "nodegraph"):
+            return False
+        tree = self.trees[node.group].custom
+        return not any(k in tree for k in ("mtlx_nodedef", "mtlx_placeholder", "mtlx_recipe", "mtlx_definition"))
+
+    @staticmethod
+    def generated(node: GNode) -> bool:
+        return bool(node.custom.get("mtlx_generated") or node.custom.get("mtlx_defaultgeomprop"))
+
+    # -- graphs -----------------------------------------------------------------------------------------------
+    def graph_element(self, tree: GTree, name: str, parent: Element, instance: GNode | None = None,
+                      outer: GTree | None = None) -> Element:
+        """A <nodegraph> for a group tree, nested graphs included, built with a work list. ``instance`` is the
+        group node using it in ``outer`` (a material's tree), whose values and links the interface takes."""
+        root = self._new_graph(tree, name, parent, instance)
+        work: list[tuple[Element, GTree, GNode | None, GTree | None]] = [(root, tree, instance, outer)]
+        while work:
+            graph, tree, instance, outer = work.pop()
+            record = instance if instance is not None and instance.custom.get("mtlx_attrs") else None
+            layout = _json((record or tree).custom.get("mtlx_children"), None)
+            for kind, payload in self._layout(layout, tree, self._graph_children(tree)):
+                if kind == "input":
+                    self._interface_input(graph, tree, payload, instance, outer)
+                elif kind == "output":
+                    self._graph_output(graph, tree, payload)
+                elif kind == "node" and self.is_nested_graph(payload):
+                    child_tree = self.trees[payload.group]
+                    # Created here, in its place among the parent's children; filled when its turn comes.
+                    child = self._new_graph(child_tree, mtlx_name(payload), graph, payload)
+                    work.append((child, child_tree, payload, tree))
+                elif kind == "node":
+                    self.node_element(tree, payload, graph)
+                else:
+                    _restore(kind, payload, graph)
+        return root
+
+    @staticmethod
+    def _new_graph(tree: GTree, name: str, parent: Element, instance: GNode | None) -> Element:
+        record = instance if instance is not None and instance.custom.get("mtlx_attrs") else None
+        attrs = dict(_json((record or tree).custom.get("mtlx_attrs"), [])) or {}
+        attrs["name"] = name
+        return make_element("nodegraph", attrs, parent)
+
+    def _graph_children(self, tree: GTree) -> list[GNode]:
+        return [n for n in tree.nodes if n.bl_idname not in _IGNORED and not self.generated(n)]
+
+    @staticmethod
+    def _layout(layout: list | None, tree: GTree, nodes: list[GNode]) -> list[tuple[str, Any]]:
+        """Children in the order they were read; what Blender added since comes after, inputs and outputs from
+        the interface, nodes in tree order."""
+        by_name = {mtlx_name(n): n for n in nodes}
+        iface_in = [s.name for s in tree.inputs()]
+        iface_out = [s.name for s in tree.outputs()]
+        out: list[tuple[str, Any]] = []
+        seen_nodes: set[str] = set()
+        seen_ports: set[tuple[str, str]] = set()
+        for kind, payload in layout or []:
+            if kind == "ref":
+                if payload in by_name:
+                    out.append(("node", by_name[payload]))
+                    seen_nodes.add(payload)
+            elif kind in ("input", "output"):
+                name = dict(payload).get("name", "")
+                if kind == "output" and name not in iface_out:
+                    continue  # removed in Blender
+                out.append((kind, dict(payload)))
+                seen_ports.add((kind, name))
+            else:
+                out.append((kind, payload))
+        out[:0] = [("input", {"name": n}) for n in iface_in if ("input", n) not in seen_ports]
+        out += [("node", n) for name, n in by_name.items() if name not in seen_nodes]
+        out += [("output", {"name": n}) for n in iface_out if ("output", n) not in seen_ports]
+        return out
+
+    def _interface_input(self, graph: Element, tree: GTree, attrs: dict[str, str], instance: GNode | None,
+                         outer: GTree | None) -> None:
+        """A nodegraph input: its value from the instance's socket (per use) or the interface default, its
+        connection from the instance's link in the parent tree. Strings and filenames keep what was read."""
+        attrs = dict(attrs)
+        sock = next((s for s in tree.inputs() if s.name == attrs.get("name")), None)
+        if sock is not None:
+            attrs.setdefault("type", MTLX_TYPE_OF_SOCKET.get(_SOCKET_KINDS.get(sock.socket_type, ""), "float"))
+            value, link = sock.default, None
+            if instance is not None:
+                gs = instance.input(sock.identifier)
+                if gs is not None:
+                    value, link = gs.value, (gs.links[0] if gs.links else None)
+            if link is not None and outer is not None:
+                _replace_connection(attrs, self.connection(outer, link, attrs["type"]))
+            else:
+                if any(k in attrs for k in _CONNECTION[:4]):
+                    for key in _CONNECTION[:4]:
+                        attrs.pop(key, None)
+                _set_value(attrs, attrs["type"], value)
+        make_element("input", {}, graph).attrs = attrs
+
+    def _graph_output(self, graph: Element, tree: GTree, attrs: dict[str, str]) -> None:
+        attrs = dict(attrs)
+        sock = next((s for s in tree.outputs() if s.name == attrs.get("name")), None)
+        out_node = next((n for n in tree.nodes if n.bl_idname == GROUP_OUT), None)
+        if sock is not None:
+            attrs.setdefault("type", MTLX_TYPE_OF_SOCKET.get(_SOCKET_KINDS.get(sock.socket_type, ""), "float"))
+            gs = out_node.input(sock.identifier) if out_node is not None else None
+            _replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]) if gs and gs.links else {})
+        make_element("output", {}, graph).attrs = attrs
+
+    # -- nodes ------------------------------------------------------------------------------------------------
+    def node_element(self, tree: GTree, node: GNode, parent: Element) -> Element | None:
+        record = node.custom if node.custom.get("mtlx_category") else (self.reverse(node) if self.reverse else None)
+        if record is None:
+            self.report.unsupported.append({"bl_idname": node.bl_idname, "name": f"{tree.name}/{node.name}"})
+            self.report.warn(f"Blender node '{node.bl_idname}' has no MaterialX equivalent; not exported",
+                             f"{tree.name}/{node.name}")
+            return None
+        original = dict(_json(record.get("mtlx_attrs"), []))
+        attrs = dict(original) or {"name": node.name}
+        attrs["name"] = mtlx_name(node)
+        if "xpos" in attrs and "ypos" in attrs:
+            attrs["xpos"] = _keep_number(attrs["xpos"], node.location[0] / LOCATION_SCALE)
+            attrs["ypos"] = _keep_number(attrs["ypos"], -node.location[1] / LOCATION_SCALE)
+        el = make_element(record["mtlx_category"], {}, parent)
+        el.attrs = attrs
+        ports = self._ports(node, record)
+        layout = _json(record.get("mtlx_children"), [])
+        written: set[str] = set()
+        for kind, payload in layout:
+            if kind == "input":
+                d = dict(payload)
+                written.add(d.get("name", ""))
+                make_element("input", {}, el).attrs = self._input_attrs(tree, node, ports, d)
+            elif kind == "output":
+                make_element("output", {}, el).attrs = dict(payload)
+            else:
+                _restore(kind, payload, el)
+        # Inputs Blender linked or changed that the document didn't set.
+        for name, ident in ports.inputs.items():
+            gs = node.input(ident)
+            mtype = ports.types.get(name)
+            if name in written or gs is None or not mtype or not self._changed(tree, record, name, mtype, gs):
+                continue
+            make_element("input", {}, el).attrs = self._input_attrs(tree, node, ports, {"name": name, "type": mtype})
+        return el
+
+    def _changed(self, tree: GTree, record: dict, name: str, mtype: str, gs: GSocket) -> bool:
+        if gs.links:
+            # A link from a generated default (a geometric node standing for defaultgeomprop) changes nothing.
+            return bool(self.connection(tree, gs.links[0], mtype))
+        nd = self.library.nodedefs.get(record.get("mtlx_nodedef", ""))
+        default = self.library.nodedef_input(nd, name) if nd is not None else None
+        if default is None or default.get("value") is None or gs.value is None or mtype in CLOSURE_TYPES:
+            return False
+        probe: dict[str, str] = {"value": default.get("value")}
+        _set_value(probe, mtype, gs.value)
+        return probe["value"] != default.get("value")
+
+    def _ports(self, node: GNode, record: dict) -> _Ports:
+        nd = self.library.nodedefs.get(record.get("mtlx_nodedef", ""))
+        types: dict[str, str] = {}
+        if nd is not None:
+            for port_name in {p.name for p in nd.children if isinstance(p, (Input, Output))} | set(
+                    self._inherited_names(nd)):
+                port = self.library.nodedef_input(nd, port_name) or self.library.nodedef_output(nd, port_name)
+                if port is not None:
+                    types[port_name] = port.type
+        for kind, payload in _json(record.get("mtlx_children"), []):
+            if kind in ("input", "output"):
+                d = dict(payload)
+                if d.get("type"):
+                    types[d.get("name", "")] = d["type"]
+        if node.bl_idname == "ShaderNodeGroup" and node.group in self.trees:
+            tree = self.trees[node.group]
+            return _Ports({s.name: s.identifier for s in tree.inputs()},
+                          {s.name: s.identifier for s in tree.outputs()}, types)
+        recipe = recipe_for(nd) if nd is not None else None
+        if recipe is not None and recipe.is_single:
+            return _Ports({k: v[0][1] for k, v in recipe.inputs.items()},
+                          {k: v[1] for k, v in recipe.outputs.items()}, types)
+        return _Ports(dict(record.get("mtlx_socket_inputs", {})), dict(record.get("mtlx_socket_outputs", {})), types)
+
+    def _inherited_names(self, nd) -> list[str]:
+        names, seen = [], {nd.name}
+        parent = self.library.nodedefs.get(nd.get("inherit") or "")
+        while parent is not None and parent.name not in seen:
+            seen.add(parent.name)
+            names += [p.name for p in parent.children if isinstance(p, (Input, Output))]
+            parent = self.library.nodedefs.get(parent.get("inherit") or "")
+        return names
+
+    def _input_attrs(self, tree: GTree, node: GNode, ports: _Ports, d: dict[str, str]) -> dict[str, str]:
+        name, mtype = d.get("name", ""), d.get("type", "")
+        if is_property_only(mtype) or name not in ports.inputs:
+            return d  # strings, filenames and unmapped inputs: what was read is what Blender holds
+        gs = node.input(ports.inputs[name])
+        if gs is None:
+            return d
+        if gs.links:
+            _replace_connection(d, self.connection(tree, gs.links[0], mtype))
+            return d
+        if any(k in d for k in _CONNECTION[:4]):
+            for key in _CONNECTION[:4]:
+                d.pop(key, None)  # the link was removed in Blender: the socket's value is what remains
+        _set_value(d, mtype, gs.value)
+        return d
+
+    def connection(self, tree: GTree, link: tuple[str, str], mtype: str) -> dict[str, str]:
+        """Connection attributes for a link, through reroutes, folding generated nodes back into values."""
+        src_name, src_socket = link
+        src = tree.node(src_name)
+        hops = 0
+        while src is not None and src.bl_idname == REROUTE and hops <= len(tree.nodes):
+            upstream = src.inputs[0].links if src.inputs else []
+            if not upstream:
+                return {}
+            src_name, src_socket = upstream[0]
+            src = tree.node(src_name)
+            hops += 1
+        if src is None:
+            return {}
+        if src.bl_idname == GROUP_IN:
+            iface = next((s for s in tree.inputs() if s.identifier == src_socket), None)
+            return {"interfacename": iface.name} if iface is not None else {}
+        if self.generated(src):
+            if src.custom.get("mtlx_generated"):
+                held = next((s for s in src.inputs if s.enabled and not s.links and s.value is not None), None)
+                out: dict[str, str] = {}
+                if held is not None:
+                    _set_value(out, mtype, held.value)
+                return out
+            return {}  # a default geometric property: the input stays unset
+        if self.is_nested_graph(src):
+            out_sock = next((s for s in self.trees[src.group].outputs() if s.identifier == src_socket), None)
+            return {"nodegraph": mtlx_name(src), "output": out_sock.name if out_sock else src_socket}
+        record = src.custom if src.custom.get("mtlx_category") else (self.reverse(src) if self.reverse else None)
+        ports = self._ports(src, record or {})
+        output = next((n for n, ident in ports.outputs.items() if ident == src_socket), None)
+        attrs = {"nodename": mtlx_name(src)}
+        if output is not None and len(ports.outputs) > 1:
+            attrs["output"] = output
+        return attrs
+
+
+def _restore(kind: str, payload: Any, parent: Element) -> None:
+    """A comment or an element Blender doesn't hold (token, backdrop, unknown kind), back in its place."""
+    if kind == "comment":
+        parent.add(Comment(payload))
+    elif kind == "xml":
+        holder = read_string(f"<materialx>{payload}</materialx>")
+        for child in list(holder.children):
+            holder.remove(child)
+            parent.add(child)
+
+
+def _replace_connection(attrs: dict[str, str], connection: dict[str, str]) -> None:
+    """Swap an input's connection for a new one, keeping the attribute order where names survive."""
+    old = dict(attrs)
+    for key in _CONNECTION:
+        attrs.pop(key, None)
+    attrs.update(connection)
+    ordered = {k: attrs[k] for k in old if k in attrs}
+    ordered.update({k: v for k, v in attrs.items() if k not in ordered})
+    attrs.clear()
+    attrs.update(ordered)
+
+
+def _set_value(attrs: dict[str, str], mtype: str, value: Any) -> None:
+    """Write a socket value, keeping the original spelling when it still means the same number."""
+    if value is None or not mtype or mtype in CLOSURE_TYPES or is_property_only(mtype):
+        return
+    try:
+        text = format_value(mtype, from_socket_value(mtype, value))
+    except (TypeError, ValueError):
+        return
+    old = attrs.get("value")
+    if old is not None and values_equal(mtype, old, text, tolerance=1e-6):
+        return
+    attrs["value"] = text
+
+
+def _keep_number(old: str, new: float) -> str:
+    try:
+        if abs(float(old) - new) <= 1e-6 * max(1.0, abs(new)):
+            return old
+    except ValueError:
+        pass
+    return format_value("float", new)
