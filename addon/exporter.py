@@ -15,7 +15,7 @@ import bpy
 
 from ..mtlx_core.errors import MtlxError
 from ..mtlx_core.library import load_library
-from ..mtlx_core.model import Document, Element, Node
+from ..mtlx_core.model import Document, Element, Node, Output
 from ..mtlx_core.read import read_string
 from ..mtlx_core.write import write_file
 from .gather import GTree, gather
@@ -113,16 +113,23 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     doc = _base_document([*materials, *node_groups], source)
     scratch = Document()
     placed: set[str] = set()
-    for group in node_groups:
-        tree = trees[group.name]
-        name = group.get("mtlx_name_path", group.name).rsplit("/", 1)[-1]
-        _put(doc, unmapper.graph_element(tree, name, scratch), placed, report)
-        report.nodegraphs.append(name)
     for mat in materials:
         tree = trees.get(f"material:{mat.name}")
         if tree is not None:
-            _export_material_tree(unmapper, tree, mat, doc, scratch, placed, report)
+            _export_scope_tree(unmapper, tree, doc, scratch, placed, report, mat)
             report.materials.append(mat.name)
+    # Scope trees first: their group nodes carry the links into top-level graphs' inputs, which a graph
+    # exported on its own doesn't have.
+    for group in node_groups:
+        if group.get("mtlx_document"):
+            _export_scope_tree(unmapper, trees[group.name], doc, scratch, placed, report)
+    for group in node_groups:
+        tree = trees[group.name]
+        if group.get("mtlx_document"):
+            continue
+        name = group.get("mtlx_name_path", group.name).rsplit("/", 1)[-1]
+        _put(doc, unmapper.graph_element(tree, name, scratch), placed, report)
+        report.nodegraphs.append(name)
     report.unsupported = unmapper.report.unsupported
     report.warnings += [str(i) for i in unmapper.report.issues]
     if options.flatten:
@@ -133,12 +140,13 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     return report
 
 
-def _export_material_tree(unmapper: Unmapper, tree: GTree, mat, doc: Document, scratch: Document,
-                          placed: set[str], report: ExportReport) -> None:
-    """A material's tree is the document scope: its nodes are document-level nodes, its groups top-level
-    nodegraphs, its Material Output the surfacematerial."""
+def _export_scope_tree(unmapper: Unmapper, tree: GTree, doc: Document, scratch: Document, placed: set[str],
+                       report: ExportReport, mat=None) -> None:
+    """A tree standing for the document scope: a material's (its Material Output is the surfacematerial), or the
+    document group holding loose document-level nodes and outputs. Its nodes become document-level nodes, its
+    group nodes top-level nodegraphs."""
     for node in tree.nodes:
-        if node.bl_idname in ("NodeReroute", "NodeFrame", GROUP_OUT) or unmapper.generated(node):
+        if node.bl_idname in ("NodeReroute", "NodeFrame", "NodeGroupInput", GROUP_OUT) or unmapper.generated(node):
             continue
         if unmapper.is_nested_graph(node):
             el = unmapper.graph_element(unmapper.trees[node.group], mtlx_name(node), scratch, node, tree)
@@ -146,6 +154,12 @@ def _export_material_tree(unmapper: Unmapper, tree: GTree, mat, doc: Document, s
             el = unmapper.node_element(tree, node, scratch)
         if el is None:
             continue
-        if isinstance(el, Node) and el.tag == "surfacematerial" and not node.custom.get("mtlx_attrs"):
+        if mat is not None and isinstance(el, Node) and el.tag == "surfacematerial" and not node.custom.get(
+                "mtlx_attrs"):
             el.set("name", mat.name)
         _put(doc, el, placed, report)
+    if mat is None:
+        for sock in tree.outputs():
+            old = doc.child(sock.name)
+            attrs = dict(old.attrs) if isinstance(old, Output) else {"name": sock.name}
+            _put(doc, unmapper.graph_output_element(scratch, tree, attrs), placed, report)

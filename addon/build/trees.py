@@ -7,6 +7,7 @@ recipe groups are built once per nodedef and shared.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -99,31 +100,35 @@ class TreeBuilder:
         for key, value in tp.props.items():
             mat[key] = value
         self.result.materials[tp.key] = mat
-        self._fill(tree, tp, {})
+        self._fill(tree, tp, {}, owner=mat)
 
     @staticmethod
     def _map_ids(sockets, ids: dict[str, str]) -> dict[str, Any]:
         by_id = _by_identifier(sockets)
         return {name: by_id[ident] for name, ident in ids.items() if ident in by_id}
 
-    def _fill(self, tree, tp: TreePlan, built: dict[str, BuiltNode]) -> None:
+    def _fill(self, tree, tp: TreePlan, built: dict[str, BuiltNode], owner=None) -> None:
         for np_ in tp.nodes:
             built[np_.name] = self._make_node(tree, np_)
         self.result.node_count += len(tp.nodes)
+        unlinked: list[str] = []
         for link in tp.links:
             src = built.get(link.from_node)
             dst = built.get(link.to_node)
-            if src is None or dst is None:
-                continue
-            out_socket = src.outputs.get(link.from_port)
-            in_sockets = dst.inputs.get(link.to_port, [])
+            out_socket = src.outputs.get(link.from_port) if src is not None else None
+            in_sockets = dst.inputs.get(link.to_port, []) if dst is not None else []
             if out_socket is None or not in_sockets:
+                # A connection Blender can't draw (a material-typed graph output, a document-level interface
+                # input): the element keeps it, and export writes it back while Blender adds no link there.
+                unlinked.append(f"{link.to_node}.{link.to_port}")
                 self.result.warnings.append(
                     f"{tp.name}: link {link.from_node}.{link.from_port} -> {link.to_node}.{link.to_port} "
-                    "has no Blender socket")
+                    "has no Blender socket; kept for export")
                 continue
             for sock in in_sockets:
                 tree.links.new(out_socket, sock)
+        if unlinked:
+            (owner or tree)["mtlx_unlinked"] = json.dumps(unlinked)
         layout_tree(tree, tp, built)
 
     # -- nodes ------------------------------------------------------------------------------------------------
@@ -239,8 +244,6 @@ def set_socket_value(sock, mtype: str, value) -> None:
 
 
 def _json(value: dict) -> str:
-    import json
-
     return json.dumps(value)
 
 

@@ -344,7 +344,8 @@ class Planner:
             return
         holder = NodePlan(f"{node.name}.{port.name}", "recipe", "constant", recipe=recipe, interface=port_types(nd),
                           values={"value": ("vector3", tuple(value[:3]))},
-                          props={"mtlx_generated": "negative-colour", "mtlx_category": "constant"})
+                          props={"mtlx_generated": "negative-colour", "mtlx_category": "constant",
+                                 "mtlx_nodedef": nd.name})
         tree.nodes.append(holder)
         tree.links.append(LinkPlan(holder.name, "out", node.name, port.name))
 

@@ -26,6 +26,7 @@ from ...mtlx_core.model import Comment, Element, Input, Output, make_element
 from ...mtlx_core.read import read_string
 from ...mtlx_core.values import CLOSURE_TYPES, format_value, values_equal
 from ..gather import GNode, GSocket, GTree
+from .plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from .plan import LOCATION_SCALE
 from .recipe import recipe_for
 from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
@@ -84,6 +85,11 @@ class Unmapper:
             return False
         tree = self.trees[node.group].custom
         return not any(k in tree for k in ("mtlx_nodedef", "mtlx_placeholder", "mtlx_recipe", "mtlx_definition"))
+
+    @staticmethod
+    def kept(tree: GTree, node_name: str, port: str) -> bool:
+        """A connection the importer couldn't draw in Blender, kept as read (see builder ``mtlx_unlinked``)."""
+        return f"{node_name}.{port}" in _json(tree.custom.get("mtlx_unlinked"), [])
 
     @staticmethod
     def generated(node: GNode) -> bool:
@@ -173,8 +179,15 @@ class Unmapper:
                 if any(k in attrs for k in _CONNECTION[:4]):
                     for key in _CONNECTION[:4]:
                         attrs.pop(key, None)
-                _set_value(attrs, attrs["type"], value)
+                # An input read without a value has its type's zero in Blender: leave it unset again.
+                if "value" in attrs or not _is_zero(value):
+                    _set_value(attrs, attrs["type"], value)
         make_element("input", {}, graph).attrs = attrs
+
+    def graph_output_element(self, parent: Element, tree: GTree, attrs: dict[str, str]) -> Element:
+        """An <output> of a tree's interface (a nodegraph's, or the document group's) under `parent`."""
+        self._graph_output(parent, tree, attrs)
+        return parent.children[-1]
 
     def _graph_output(self, graph: Element, tree: GTree, attrs: dict[str, str]) -> None:
         attrs = dict(attrs)
@@ -183,7 +196,10 @@ class Unmapper:
         if sock is not None:
             attrs.setdefault("type", MTLX_TYPE_OF_SOCKET.get(_SOCKET_KINDS.get(sock.socket_type, ""), "float"))
             gs = out_node.input(sock.identifier) if out_node is not None else None
-            _replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]) if gs and gs.links else {})
+            if gs is not None and gs.links:
+                _replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]))
+            elif not self.kept(tree, GROUP_OUTPUT_KEY, attrs.get("name", "")):
+                _replace_connection(attrs, {})
         make_element("output", {}, graph).attrs = attrs
 
     # -- nodes ------------------------------------------------------------------------------------------------
@@ -273,7 +289,7 @@ class Unmapper:
         if is_property_only(mtype) or name not in ports.inputs:
             return d  # strings, filenames and unmapped inputs: what was read is what Blender holds
         gs = node.input(ports.inputs[name])
-        if gs is None:
+        if gs is None or (not gs.links and self.kept(tree, mtlx_name(node), name)):
             return d
         if gs.links:
             _replace_connection(d, self.connection(tree, gs.links[0], mtype))
@@ -303,7 +319,8 @@ class Unmapper:
             return {"interfacename": iface.name} if iface is not None else {}
         if self.generated(src):
             if src.custom.get("mtlx_generated"):
-                held = next((s for s in src.inputs if s.enabled and not s.links and s.value is not None), None)
+                ident = self._ports(src, src.custom).inputs.get("value")  # a generated constant's value input
+                held = src.input(ident) if ident else None
                 out: dict[str, str] = {}
                 if held is not None:
                     _set_value(out, mtype, held.value)
@@ -335,6 +352,15 @@ def _restore(kind: str, payload: Any, parent: Element) -> None:
 def _replace_connection(attrs: dict[str, str], connection: dict[str, str]) -> None:
     """Swap an input's connection for a new one, keeping the attribute order where names survive."""
     old = dict(attrs)
+    same_target = any(k in connection and connection[k] == old.get(k) for k in ("nodename", "nodegraph"))
+    if same_target and "output" in old and "output" not in connection:
+        connection = {**connection, "output": old["output"]}  # output= on a one-output node is legal: keep it
+    elif same_target and "output" not in old and "output" in connection:
+        # Omitted as it was: the reader resolved it to the target's only output, so it still names the same one.
+        connection = {k: v for k, v in connection.items() if k != "output"}
+    if "nodegraph" in connection and old.get("nodename") == connection["nodegraph"] and "nodegraph" not in old:
+        # MaterialX 1.38 named nodegraphs with nodename=; keep the document's spelling.
+        connection = {("nodename" if k == "nodegraph" else k): v for k, v in connection.items()}
     for key in _CONNECTION:
         attrs.pop(key, None)
     attrs.update(connection)
@@ -356,6 +382,13 @@ def _set_value(attrs: dict[str, str], mtype: str, value: Any) -> None:
     if old is not None and values_equal(mtype, old, text, tolerance=1e-6):
         return
     attrs["value"] = text
+
+
+def _is_zero(value: Any) -> bool:
+    if value is None:
+        return True
+    values = value if isinstance(value, tuple) else (value,)
+    return all(abs(float(v)) < 1e-12 for v in values[:3])
 
 
 def _keep_number(old: str, new: float) -> str:
