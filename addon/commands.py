@@ -29,14 +29,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--render", metavar="OUT.png|OUT.exr", help="render a Cycles preview of the result")
     p.add_argument("--search-path", action="append", default=[], metavar="DIR")
     p.add_argument("--strict", action="store_true")
+
+    p = sub.add_parser("export", help="export materials and node groups of a .blend to MaterialX")
+    p.add_argument("blend", metavar="IN.blend")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.mtlx")
+    p.add_argument("--material", action="append", default=[], metavar="NAME", help="repeatable; default: all")
+    p.add_argument("--node-group", action="append", default=[], metavar="NAME", help="repeatable")
+    p.add_argument("--flatten", action="store_true", help="no nested nodegraphs, for tools that can't read them")
+    p.add_argument("--surface", choices=("open_pbr", "standard"), default="open_pbr",
+                   help="what a Principled BSDF becomes (default open_pbr)")
+
+    p = sub.add_parser("roundtrip", help="import, export, re-import, render both and compare")
+    p.add_argument("file", metavar="FILE.mtlx")
+    p.add_argument("--out", required=True, metavar="DIR")
+
+    p = sub.add_parser("publish", help="publish a node group as a nodedef + functional nodegraph")
+    p.add_argument("blend", metavar="IN.blend")
+    p.add_argument("--node-group", required=True, metavar="NAME")
+    p.add_argument("-o", "--output", required=True, metavar="LIB.mtlx")
     return parser
 
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    if args.command == "import":
-        return _import(args)
-    return EXIT_USAGE
+    handler = {"import": _import, "export": _export, "roundtrip": _roundtrip, "publish": _publish}[args.command]
+    from ..mtlx_core.errors import MtlxError
+
+    try:
+        return handler(args)
+    except MtlxError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_ERRORS
+    except OSError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 def _import(args: argparse.Namespace) -> int:
@@ -67,3 +93,85 @@ def _import(args: argparse.Namespace) -> int:
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
     print(f"wrote {out}")
     return EXIT_OK
+
+
+def _open_blend(path: str) -> bool:
+    import bpy
+
+    if not Path(path).is_file():
+        print(f"{path}: error: no such file", file=sys.stderr)
+        return False
+    bpy.ops.wm.open_mainfile(filepath=str(Path(path).resolve()))
+    return True
+
+
+def _pick(collection, names: list[str], what: str) -> list | None:
+    picked = []
+    for name in names:
+        block = collection.get(name)
+        if block is None:
+            print(f"error: no {what} named '{name}'", file=sys.stderr)
+            return None
+        picked.append(block)
+    return picked
+
+
+def root_groups() -> list:
+    """Node groups nothing else uses (our definition and recipe groups, mx/…, excluded)."""
+    import bpy
+
+    used = {n.node_tree.name for t in [*bpy.data.node_groups, *(m.node_tree for m in bpy.data.materials
+                                                                   if m.node_tree is not None)]
+            for n in t.nodes if n.bl_idname == "ShaderNodeGroup" and n.node_tree is not None}
+    return [g for g in bpy.data.node_groups if g.bl_idname == "ShaderNodeTree" and g.name not in used
+            and not g.name.startswith("mx/")]
+
+
+def _export(args: argparse.Namespace) -> int:
+    import bpy
+
+    from .exporter import ExportOptions, export_materialx
+
+    if not _open_blend(args.blend):
+        return EXIT_USAGE
+    materials = _pick(bpy.data.materials, args.material, "material")
+    groups = _pick(bpy.data.node_groups, args.node_group, "node group")
+    if materials is None or groups is None:
+        return EXIT_USAGE
+    if not args.material and not args.node_group:
+        materials = [m for m in bpy.data.materials if m.node_tree is not None and m.users]
+        groups = [g for g in root_groups() if g.get("mtlx_source") or g.get("mtlx_document")]
+    report = export_materialx(args.output, materials, groups,
+                              ExportOptions(surface=args.surface, flatten=args.flatten))
+    for line in report.warnings:
+        print(line, file=sys.stderr)
+    for item in report.unsupported:
+        print(f"unsupported: {item['bl_idname']} ({item['name']})", file=sys.stderr)
+    print(f"wrote {Path(args.output).resolve()}")
+    return EXIT_OK
+
+
+def _publish(args: argparse.Namespace) -> int:
+    import bpy
+
+    from .publish import publish
+
+    if not _open_blend(args.blend):
+        return EXIT_USAGE
+    group = bpy.data.node_groups.get(args.node_group)
+    if group is None:
+        print(f"error: no node group named '{args.node_group}'", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"wrote {publish(group, args.output)}")
+    return EXIT_OK
+
+
+def _roundtrip(args: argparse.Namespace) -> int:
+    from .roundtrip import roundtrip
+
+    report = roundtrip(args.file, args.out)
+    print(json.dumps({k: report[k] for k in ("structural_diff", "max_pixel_difference", "passed")}, indent=2))
+    for line in report["errors"]:
+        print(line, file=sys.stderr)
+    print(f"wrote {Path(args.out).resolve() / 'report.json'}")
+    return EXIT_OK if report["passed"] else EXIT_ERRORS

@@ -38,7 +38,7 @@ def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[I
     report.unsupported = plan.unsupported
     if report.errors:
         return report, None
-    from .build.trees import build_plan
+    from .builder.trees import build_plan
 
     with _rollback_on_failure():
         result = build_plan(plan)

@@ -67,7 +67,6 @@ def main() -> int:
     print(f"wrote {flat_path}")
 
     import bpy
-
     from mtlx_bridge.addon.importer import import_materialx
     from mtlx_bridge.addon.preview import render_preview
 

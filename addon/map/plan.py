@@ -126,6 +126,7 @@ class Planner:
         self._pending: set[str] = set()  # definitions being planned: guards against self-referencing libraries
         self._instances: list[Node] = []  # node instances whose definitions are being planned, innermost last
         self._geompropdefs: dict[str, Element] | None = None
+        self._graph_keys: dict[int, str] = {}
 
     # -- entry ------------------------------------------------------------------------------------------------
     def plan(self) -> ImportPlan:
@@ -134,11 +135,12 @@ class Planner:
         self._plan_document_scope()
         return ImportPlan([self.trees[k] for k in self.order], self.issues, self.unsupported)
 
-    def _graphs_innermost_first(self) -> list[NodeGraph]:
+    def _graphs_innermost_first(self, roots: list[NodeGraph] | None = None) -> list[NodeGraph]:
         """Compound graphs in post-order (children before parents), iteratively."""
         out: list[NodeGraph] = []
-        stack: list[tuple[NodeGraph, bool]] = [(g, False) for g in reversed(self.doc.nodegraphs())
-                                               if not g.is_functional]
+        if roots is None:
+            roots = [g for g in self.doc.nodegraphs() if not g.is_functional]
+        stack: list[tuple[NodeGraph, bool]] = [(g, False) for g in reversed(roots)]
         while stack:
             graph, done = stack.pop()
             if done:
@@ -153,8 +155,14 @@ class Planner:
         self.order.append(tree.key)
 
     # -- nodegraphs -------------------------------------------------------------------------------------------
-    def _plan_graph(self, graph: NodeGraph) -> None:
-        tree = TreePlan(key=graph.name_path, kind="group", name=graph.name_path, depth=graph.depth)
+    def _graph_key(self, graph: NodeGraph) -> str:
+        """A compound graph's plan key: its name path, or, inside a definition, below the definition's key."""
+        return self._graph_keys.get(id(graph), graph.name_path)
+
+    def _plan_graph(self, graph: NodeGraph, prefix: str = "") -> None:
+        key = f"{prefix}/{graph.name_path}" if prefix else graph.name_path
+        self._graph_keys[id(graph)] = key
+        tree = TreePlan(key=key, kind="group", name=key, depth=graph.depth)
         tree.props = element_props(graph)
         tree.inputs = [self._socket(i) for i in graph.inputs()]
         tree.outputs = [self._socket(o) for o in graph.outputs()]
@@ -183,7 +191,7 @@ class Planner:
     def _plan_members(self, tree: TreePlan, members: list[Element]) -> None:
         for el in members:
             if isinstance(el, NodeGraph):
-                node = NodePlan(el.name, "group", "nodegraph", group=el.name_path, props=element_props(el))
+                node = NodePlan(el.name, "group", "nodegraph", group=self._graph_key(el), props=element_props(el))
                 self._place(node, el)
                 tree.nodes.append(node)
                 for port in el.inputs():
@@ -284,6 +292,8 @@ class Planner:
                                                                  "mtlx_definition": graph.name})
         tree.inputs = [self._socket(i) for i in nodedef.inputs()]
         tree.outputs = [self._socket(o) for o in nodedef.outputs()]
+        for inner in self._graphs_innermost_first(graph.nodegraphs()):  # compound graphs nested in the definition
+            self._plan_graph(inner, prefix=key)
         self._plan_members(tree, [c for c in graph.children if isinstance(c, (Node, NodeGraph))])
         for out in graph.outputs():
             self._link_port(tree, out, GROUP_OUTPUT, out.name)

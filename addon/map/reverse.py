@@ -39,17 +39,17 @@ def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> int:
     """How well a nodedef's port types fit a node's sockets (linked sockets count double)."""
     ins, outs = port_types(nd)
     score = 0
+    # Blender's vector sockets carry colours and vectors alike, so what counts is what the links carry: a
+    # linked input should take the type it reads, a linked output the type it feeds. Unlinked sockets only
+    # break ties.
     for name, refs in recipe.inputs.items():
         sock = node.input(refs[0][1])
-        if sock is None:
-            continue
-        wanted = MTLX_TYPE_OF_SOCKET.get(sock.kind)
-        if wanted and ins.get(name) == wanted:
-            score += 2 if sock.links else 1
+        if sock is not None and ins.get(name) == MTLX_TYPE_OF_SOCKET.get(sock.from_kind or sock.kind):
+            score += 4 if sock.links else 1
     for name, ref in recipe.outputs.items():
         sock = node.output(ref[1])
-        if sock is not None and MTLX_TYPE_OF_SOCKET.get(sock.kind) == outs.get(name):
-            score += 3
+        if sock is not None and outs.get(name) == MTLX_TYPE_OF_SOCKET.get(sock.from_kind or sock.kind):
+            score += 4 if sock.from_kind else 1
     return score
 
 

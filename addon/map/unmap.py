@@ -16,6 +16,7 @@ input they stand for. Blender nodes that never were MaterialX go through the rev
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,6 +34,7 @@ from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
 _CONNECTION = ("nodename", "nodegraph", "output", "interfacename", "value")
+_INVALID_NAME_RE = re.compile(r"[^A-Za-z0-9_]")
 _IGNORED = frozenset({GROUP_IN, GROUP_OUT, REROUTE, "NodeFrame"})
 _SOCKET_KINDS = {"NodeSocketFloat": "VALUE", "NodeSocketColor": "RGBA", "NodeSocketVector": "VECTOR",
                  "NodeSocketInt": "INT", "NodeSocketBool": "BOOLEAN", "NodeSocketShader": "SHADER"}
@@ -61,9 +63,13 @@ def _json(raw: Any, default: Any) -> Any:
 
 
 def mtlx_name(node: GNode) -> str:
-    """The MaterialX name of a node: what it was read as (Blender may have cut or suffixed it), else its name."""
+    """The MaterialX name of a node: what it was read as (Blender may have cut or suffixed it), else its Blender
+    name made valid (MaterialX names hold letters, digits and underscores: "Vector Math.001" -> Vector_Math_001)."""
     stored = dict(_json(node.custom.get("mtlx_attrs"), [])).get("name")
-    return stored if stored and node.name.startswith(stored[:63]) else node.name
+    if stored and node.name.startswith(stored[:63]):
+        return stored
+    name = _INVALID_NAME_RE.sub("_", node.name)
+    return name if name and not name[0].isdigit() else f"_{name}"
 
 
 class Unmapper:

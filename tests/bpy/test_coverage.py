@@ -15,8 +15,8 @@ from tests.bpy.harness import bridge
 pytestmark = pytest.mark.bpy
 FOLDERS = ("stdlib", "pbrlib", "bxdf")
 # Raise these as mapping families land; never lower them.
-MIN_NODEDEF_COVERAGE = 0.0
-MIN_CATEGORY_COVERAGE = 0.0
+MIN_NODEDEF_COVERAGE = 0.77
+MIN_CATEGORY_COVERAGE = 0.83
 
 
 def _library_nodedefs():

@@ -36,7 +36,7 @@ def _sockets(group, in_out: str) -> list:
 def test_nested_graph_becomes_nested_groups(imported):
     import bpy
 
-    _, result = imported("nested_seed.mtlx")
+    imported("nested_seed.mtlx")
     parent = bpy.data.node_groups["parentNG"]
     child = bpy.data.node_groups["parentNG/childNG"]
     assert parent.bl_idname == child.bl_idname == "ShaderNodeTree"

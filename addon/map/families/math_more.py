@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ...build.hooks import hook
+from ..hooks import hook
 from ..recipe import Entry, Recipe, port_types, register
 from .math import CHANNELS, CLAMPED_NOTE, SCALAR_TYPES, SHADER_CLOSURES, In, RecipeBuilder, finish
 

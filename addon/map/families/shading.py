@@ -27,6 +27,7 @@ from typing import Any
 from ....mtlx_core.model import NodeDef
 from ....mtlx_core.values import MtlxValueError, Value, parse_value
 from .. import surfaces as sf
+from ..hooks import hook
 from ..recipe import Entry, Recipe, SocketRef, port_types, register, single
 from ..surfaces import E, I, clamp, gt, lerp, op, select
 from ..types import SHADER_SOCKET, socket_type, to_socket_value
@@ -321,7 +322,7 @@ def _unlit(b: RecipeBuilder) -> SocketRef:
 def _shading_hook(node: Any, plan_node: Any, warnings: list[str]) -> None:
     """Per instance: wire a scatter_mode variant of the shared group, and give unset inputs their nodedef
     defaults (the shared group's interface has none)."""
-    from ...build.trees import set_socket_value
+    from ...builder.trees import set_socket_value
 
     mode = plan_node.props.get("mtlx_strings", {}).get("scatter_mode", {}).get("value", "R")
     if mode in ("T", "RT") and getattr(node, "node_tree", None) is not None:
@@ -343,18 +344,12 @@ def _use_variant(node: Any, mode: str) -> None:
             target = next(s for s in weight.inputs if s.identifier == "Shader_001")
             variant.links.new(branch.outputs[0], target)
 
-    _hooks._variant(node, f"scatter_{mode}", rewire)
+    from ...builder.hooks import _variant
+
+    _variant(node, f"scatter_{mode}", rewire)
 
 
-# The hook registry lives with the bpy build code; planning without Blender never runs hooks.
-try:
-    from ...build import hooks as _hooks
-except ModuleNotFoundError as exc:  # pragma: no cover - only without bpy
-    if exc.name != "bpy":
-        raise
-    _hooks = None
-if _hooks is not None:
-    _hooks.hook(HOOK)(_shading_hook)
+hook(HOOK)(_shading_hook)
 
 
 # -- the table ----------------------------------------------------------------------------------------------------

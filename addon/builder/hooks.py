@@ -1,4 +1,6 @@
-"""Build hooks: the few things a declarative recipe can't say, such as loading an image datablock.
+"""Build hooks (bpy): the few things a declarative recipe can't say, such as loading an image datablock.
+
+They register into the plain registry of addon/map/hooks.py.
 
 A hook runs once per built node, after the recipe made it and set its socket values, before any link is made:
 ``fn(node, plan_node, warnings)``. The plan records string and filename inputs (which can't be sockets) in
@@ -25,23 +27,7 @@ import bpy
 
 from ..map.colorspaces import image_colorspace
 from ..map.families.geometry import BLENDER_SPACE
-
-_HOOKS: dict[str, Callable[[Any, Any, list[str]], None]] = {}
-
-
-def hook(name: str) -> Callable:
-    def register(fn: Callable) -> Callable:
-        _HOOKS[name] = fn
-        return fn
-
-    return register
-
-
-def run(name: str, node: Any, plan_node: Any, warnings: list[str]) -> None:
-    fn = _HOOKS.get(name)
-    if fn is None:
-        raise KeyError(f"unknown build hook '{name}'")
-    fn(node, plan_node, warnings)
+from ..map.hooks import hook
 
 
 # -- shared helpers ---------------------------------------------------------------------------------------------
