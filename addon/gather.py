@@ -26,6 +26,8 @@ class GSocket:
     value: Any = None  # default_value as floats / tuples, None for shaders
     enabled: bool = True
     links: list[tuple[str, str]] = field(default_factory=list)  # (from node name, from socket identifier)
+    # Inputs: the socket type the first link reads from; outputs: the socket type the first link feeds.
+    from_kind: str = ""
 
 
 @dataclass
@@ -105,11 +107,16 @@ def _gather_node(node) -> GNode:
             continue
         gs = GSocket(sock.identifier, sock.name, sock.type, _plain(getattr(sock, "default_value", None)),
                      sock.enabled)
-        gs.links = [(lk.from_node.name, lk.from_socket.identifier) for lk in sock.links if not lk.is_muted]
+        live = [lk for lk in sock.links if not lk.is_muted]
+        gs.links = [(lk.from_node.name, lk.from_socket.identifier) for lk in live]
+        gs.from_kind = live[0].from_socket.type if live else ""
         g.inputs.append(gs)
     for sock in node.outputs:
         if sock.identifier not in _SKIP_SOCKETS:
-            g.outputs.append(GSocket(sock.identifier, sock.name, sock.type, None, sock.enabled))
+            out = GSocket(sock.identifier, sock.name, sock.type, None, sock.enabled)
+            # What the output feeds: the reverse table picks a nodedef whose output type fits it.
+            out.from_kind = next((lk.to_socket.type for lk in sock.links if not lk.is_muted), "")
+            g.outputs.append(out)
     if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
         g.group = node.node_tree.name
     if node.bl_idname == "ShaderNodeTexImage" and node.image is not None:
