@@ -200,7 +200,7 @@ class Library:
         return candidates[0]
 
     def _fits(self, node: Node, nd: NodeDef) -> bool:
-        outputs = nd.outputs()
+        outputs = self.nodedef_outputs(nd)
         node_type = node.type
         if node_type == "multioutput" or (not node_type and len(outputs) > 1):
             if len(outputs) < 2:
@@ -222,6 +222,18 @@ class Library:
         """An output of a nodedef, looked up through its ``inherit=`` chain."""
         found = self._inherited_port(nd, name, NodeDef.output_port)
         return found if isinstance(found, Output) else None
+
+    def nodedef_outputs(self, nd: NodeDef) -> list[Output]:
+        """A nodedef's outputs; a derived version that declares none has its base's (``inherit=``)."""
+        seen: set[str] = set()
+        current: NodeDef | None = nd
+        while current is not None and current.name not in seen:
+            outputs = current.outputs()
+            if outputs:
+                return outputs
+            seen.add(current.name)
+            current = self.nodedefs.get(current.get("inherit") or "")
+        return []
 
     def _inherited_port(self, nd: NodeDef, name: str, getter) -> Input | Output | None:
         seen: set[str] = set()

@@ -220,8 +220,9 @@ class Planner:
             node.kind = node.kind if node.kind == "output" else "recipe"
             node.recipe = recipe
             node.interface = port_types(nodedef)
-            node.interface_defaults = {i.name: v for i in nodedef.inputs()
-                                       if "value" in i.attrs and (v := self._value(i)) is not None}
+            declared = (self.library.nodedef_input(nodedef, n) for n in node.interface[0])
+            node.interface_defaults = {i.name: v for i in declared
+                                       if i is not None and "value" in i.attrs and (v := self._value(i)) is not None}
             if not recipe.exact:
                 self._issue(Severity.INFO, f"'{el.category}' maps to Blender approximately: {recipe.note}", el)
         elif nodedef is not None and self.library.implementation_graph(nodedef) is not None:

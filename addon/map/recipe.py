@@ -72,8 +72,22 @@ class Entry:
 
 
 def port_types(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
-    """A nodedef's input and output types by name, the usual key for choosing a recipe variant."""
-    return ({i.name: i.type for i in nd.inputs()}, {o.name: o.type for o in nd.outputs()})
+    """A nodedef's input and output types by name, the usual key for choosing a recipe variant. A versioned
+    nodedef that ``inherit``s another (standard_surface 1.0.1) has its base's ports too, its own first."""
+    ins: dict[str, str] = {}
+    outs: dict[str, str] = {}
+    current: NodeDef | None = nd
+    seen: set[str] = set()
+    while isinstance(current, NodeDef) and current.name not in seen:
+        seen.add(current.name)
+        for i in current.inputs():
+            ins.setdefault(i.name, i.type)
+        for o in current.outputs():
+            outs.setdefault(o.name, o.type)
+        base = current.get("inherit")
+        doc = current.document
+        current = doc.find(base) if base and doc is not None else None
+    return ins, outs
 
 
 _TABLE: dict[str, Entry] = {}

@@ -765,7 +765,8 @@ def test_nested_material():
     mat = result.materials["material:M_nested"]
     tree = mat.node_tree
     sr = tree.nodes["SR_nested"]
-    assert sr.bl_idname == "ShaderNodeGroup" and sr.node_tree.name == "mx/ND_standard_surface_surfaceshader_100"
+    # standard_surface 1.0.1, the default version, matched through its inherit= of 1.0.0
+    assert sr.bl_idname == "ShaderNodeGroup" and sr.node_tree.name == "mx/ND_standard_surface_surfaceshader"
     assert [n.bl_idname for n in sr.node_tree.nodes if n.name == "bsdf"] == ["ShaderNodeBsdfPrincipled"]
     links = {s.name: (s.links[0].from_node.name, s.links[0].from_socket.name) for s in sr.inputs if s.is_linked}
     geometric = {k: v for k, v in links.items() if v[0].startswith("SR_nested__")}  # unset Nworld/Tworld inputs

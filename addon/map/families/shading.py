@@ -275,7 +275,7 @@ def _principled(model: sf.SurfaceModel) -> Callable[[NodeDef], Recipe | None]:
     def recipe(nd: NodeDef) -> Recipe | None:
         ins, outs = port_types(nd)
         if list(outs.values()) != ["surfaceshader"]:
-            return None  # an inheriting nodedef (standard_surface 1.0.1) lists no outputs of its own
+            return None
         b = RecipeBuilder(ins)
         b.node("ShaderNodeBsdfPrincipled", {"distribution": "MULTI_GGX", "subsurface_method": "RANDOM_WALK"},
                key="bsdf")
