@@ -44,10 +44,9 @@ def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[I
         result = build_plan(plan)
     report.warnings += result.warnings
     top_level = [g for k, g in result.groups.items() if "/" not in k or k == DOCUMENT_KEY]
-    from ..mtlx_core.write import to_string
     from .exporter import record_source
 
-    report.source = record_source(to_string(doc), path, [*result.materials.values(), *top_level])
+    report.source = record_source(_source_text(path, doc), path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
     report.node_groups = [g.name for k, g in result.groups.items() if not k.startswith("mx/")]
     report.nodes = result.node_count
@@ -69,3 +68,16 @@ def _rollback_on_failure() -> Iterator[None]:
             for block in [b for b in data if b.name not in names]:
                 data.remove(block)
         raise
+
+
+def _source_text(path: str, doc) -> str:
+    """The document's text for the source record: the file itself when it is UTF-8 (cheap, and exactly what
+    was read), else our lossless rewrite of it."""
+    from pathlib import Path
+
+    from ..mtlx_core.write import to_string
+
+    try:
+        return Path(path).read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError):
+        return to_string(doc)

@@ -61,7 +61,7 @@ def _emit_chain(lines: list[str], spec: list, prefix: str, levels: int, per_grap
             cat = "multiply" if i % 2 == 0 else "add"
             cats.append(cat)
             if i == 0:
-                first = ('nodegraph="{}_{}" output="y"'.format(prefix, level + 1) if has_child
+                first = (f'nodegraph="{prefix}_{level + 1}" output="y"' if has_child
                          else 'interfacename="x"')
                 lines.append(f'{pad}  <{cat} name="n{i}" type="float">')
                 lines.append(f'{pad}    <input name="in1" type="float" {first} />')
@@ -155,7 +155,7 @@ def main() -> int:
     if not args.no_scaling:
         print("scaling (ours, one run each):")
         for n in (1000, 2000, 5000, 10000, 20000):
-            t, s = generate(n, args.per_graph, args.depth)
+            t, _s = generate(n, args.per_graph, args.depth)
             p = tmp / f"scale_{n}.mtlx"
             p.write_text(t)
             sec = timed(ours(p))

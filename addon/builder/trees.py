@@ -109,8 +109,11 @@ class TreeBuilder:
         return {name: by_id[ident] for name, ident in ids.items() if ident in by_id}
 
     def _fill(self, tree, tp: TreePlan, built: dict[str, BuiltNode], owner=None) -> None:
+        linked: dict[str, set[str]] = {}
+        for link in tp.links:
+            linked.setdefault(link.to_node, set()).add(link.to_port)
         for np_ in tp.nodes:
-            built[np_.name] = self._make_node(tree, np_)
+            built[np_.name] = self._make_node(tree, np_, frozenset(linked.get(np_.name, ())))
         self.result.node_count += len(tp.nodes)
         unlinked: list[str] = []
         for link in tp.links:
@@ -133,9 +136,9 @@ class TreeBuilder:
         layout_tree(tree, tp, built)
 
     # -- nodes ------------------------------------------------------------------------------------------------
-    def _make_node(self, tree, np_: NodePlan) -> BuiltNode:
+    def _make_node(self, tree, np_: NodePlan, linked: frozenset[str] = frozenset()) -> BuiltNode:
         if np_.recipe is not None and np_.recipe.is_single:
-            built = self._native(tree, np_.recipe)
+            built = self._native(tree, np_.recipe, set(np_.values) | linked)
         elif np_.recipe is not None:
             group, in_ids, out_ids = self._recipe_group(np_)
             built = self._group_node(tree, group, in_ids, out_ids)
@@ -156,14 +159,18 @@ class TreeBuilder:
         return built
 
     @staticmethod
-    def _native(tree, recipe: Recipe) -> BuiltNode:
+    def _native(tree, recipe: Recipe, overridden: set[str]) -> BuiltNode:
+        """A one-node recipe. Its fixed defaults are written only where no value or link replaces them: every
+        socket write updates the whole tree (shared FACTS), and most nodes set or link most inputs."""
         spec = recipe.nodes[0]
         node = tree.nodes.new(spec.bl_idname)
         _set_props(node, spec.props)
         ins = _by_identifier(node.inputs)
         outs = _by_identifier(node.outputs)
+        skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
         for ident, value in spec.defaults.items():
-            ins[ident].default_value = value
+            if ident not in skip:
+                ins[ident].default_value = value
         return BuiltNode(node, inputs={n: [ins[ref[1]] for ref in refs] for n, refs in recipe.inputs.items()},
                          outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()})
 

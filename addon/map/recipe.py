@@ -106,9 +106,18 @@ def table() -> Mapping[str, Entry]:
     return MappingProxyType(_TABLE)
 
 
+_RECIPES: dict[int, tuple[NodeDef, Recipe | None]] = {}
+
+
 def recipe_for(nodedef: NodeDef) -> Recipe | None:
+    """The recipe of a nodedef, made once per nodedef (the entry is a pure function of it)."""
+    cached = _RECIPES.get(id(nodedef))
+    if cached is not None and cached[0] is nodedef:  # holding the nodedef keeps its id from being reused
+        return cached[1]
     entry = table().get(nodedef.node)
-    return entry.recipe(nodedef) if entry is not None else None
+    recipe = entry.recipe(nodedef) if entry is not None else None
+    _RECIPES[id(nodedef)] = (nodedef, recipe)
+    return recipe
 
 
 _loaded = False
