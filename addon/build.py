@@ -12,8 +12,8 @@ path of every zip it wrote, ``DIR/<id>-<version>-<platform>.zip``.
 The build runs on a staged copy of the repository, so ``--platform`` can build a subset without touching the
 manifest in the work tree; the copy skips only what the manifest's own exclude patterns drop anyway.
 
-This is a standalone script, never imported by the extension (the manifest excludes it from the zip). Note that
-``from .build import ...`` inside the add-on finds the package folder ``addon/build/``, not this file.
+This is a standalone script, never imported by the extension (the manifest excludes it from the zip); it has
+no side effects on import.
 Exit codes: 0 built, 1 build or download failed, 2 usage error.
 """
 
@@ -133,6 +133,13 @@ def _rel(name: str) -> str:
 
 def _listed_names(manifest: dict) -> list[str]:
     return [w.replace("\\", "/").rsplit("/", 1)[-1] for w in manifest.get("wheels", [])]
+
+
+def wheel_for(manifest: dict, platform: str) -> str | None:
+    """The manifest's wheel for `platform`: a single-platform wheel before a universal one, as pip picks."""
+    fits = sorted((n for n in _listed_names(manifest) if platform in wheel_platforms(n)),
+                  key=lambda n: (len(wheel_platforms(n)), n))
+    return fits[0] if fits else None
 
 
 def sync_manifest_wheels(root: Path, manifest: dict, wheels: dict[str, str]) -> bool:

@@ -17,8 +17,8 @@ from bpy.props import BoolProperty, CollectionProperty, EnumProperty, IntPropert
 from .options import ImportOptions
 
 ROOT_PACKAGE = __package__.rpartition(".")[0]  # this module lives in <root>.addon
-# Preference enum identifier -> the exporter's ``ExportOptions.surface`` value.
-SURFACE_MODELS = {"OPEN_PBR": "open_pbr", "STANDARD": "standard_surface"}
+# ExportOptions.surface values, spelled as the export operator spells them.
+SURFACE_MODELS = ("open_pbr", "standard")
 _PATH_KINDS = (("LIBRARY", "Library", "MaterialX library folders"), ("TEXTURE", "Texture", "Texture folders"))
 
 
@@ -78,10 +78,10 @@ class MaterialXPreferences(bpy.types.AddonPreferences):
         type=MATERIALX_PG_path, name="Texture Folders",
         description="Extra folders searched for textures a document names but that are not beside it")
     export_surface: EnumProperty(  # type: ignore[valid-type]
-        name="Surface Model", default="OPEN_PBR",
+        name="Surface Model", default="open_pbr",
         description="MaterialX surface shader a Principled BSDF is exported as",
-        items=(("OPEN_PBR", "OpenPBR Surface", "open_pbr_surface (MaterialX 1.39's default)"),
-               ("STANDARD", "Standard Surface", "standard_surface, for tools that predate OpenPBR")))
+        items=(("open_pbr", "OpenPBR Surface", "open_pbr_surface (MaterialX 1.39's default)"),
+               ("standard", "Standard Surface", "standard_surface, for tools that predate OpenPBR")))
     export_flatten: BoolProperty(  # type: ignore[valid-type]
         name="Flatten on Export", default=False,
         description="Export one flat nodegraph per material, for tools that cannot read nested nodegraphs")
@@ -131,7 +131,7 @@ def import_options_from(operator: Any, context) -> ImportOptions:
 class ExportDefaults:
     """What the preferences say about export; an export operator overrides them with what it sets."""
 
-    surface: str = SURFACE_MODELS["OPEN_PBR"]
+    surface: str = SURFACE_MODELS[0]
     flatten: bool = False
     search_paths: tuple[str, ...] = ()
 
@@ -140,21 +140,24 @@ def export_defaults(context) -> ExportDefaults:
     prefs = preferences(context)
     if prefs is None:
         return ExportDefaults()
-    return ExportDefaults(surface=SURFACE_MODELS[prefs.export_surface], flatten=prefs.export_flatten,
+    return ExportDefaults(surface=prefs.export_surface, flatten=prefs.export_flatten,
                           search_paths=_folders(prefs.library_paths))
 
 
 def export_options_from(operator: Any, context, options_type: type) -> Any:
-    """Build the exporter's options dataclass (`options_type`, e.g. ``exporter.ExportOptions``): preference
-    defaults, overridden by the operator's ``surface``/``flatten`` properties when the user set them."""
-    values = dataclasses.asdict(export_defaults(context))
+    """Build the exporter's options dataclass (`options_type`, e.g. ``exporter.ExportOptions``): the preference
+    defaults, and for every other field, or one the user set on the operator, the operator's property."""
+    defaults = dataclasses.asdict(export_defaults(context))
     props = getattr(operator, "properties", None)
-    for name in ("surface", "flatten"):
-        if props is not None and name in props.bl_rna.properties and props.is_property_set(name):
-            value = getattr(operator, name)
-            values[name] = SURFACE_MODELS.get(value, value) if name == "surface" else bool(value)
-    accepted = {f.name for f in dataclasses.fields(options_type)}
-    return options_type(**{k: v for k, v in values.items() if k in accepted})
+    rna = props.bl_rna.properties if props is not None else {}
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(options_type):
+        from_operator = f.name in rna and (f.name not in defaults or props.is_property_set(f.name))
+        if from_operator:
+            values[f.name] = getattr(operator, f.name)
+        elif f.name in defaults:
+            values[f.name] = defaults[f.name]
+    return options_type(**values)
 
 
 classes = (MATERIALX_PG_path, MATERIALX_OT_path_add, MATERIALX_OT_path_remove, MaterialXPreferences)
