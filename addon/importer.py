@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 # The core is imported relatively, as Blender's extension rules require.
 from ..mtlx_core.errors import MtlxError, Severity
@@ -14,24 +14,29 @@ from .map.plan import DOCUMENT_KEY, plan_document
 from .options import ImportOptions, ImportReport
 
 
-def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[ImportReport, object | None]:
+def import_materialx(path: str, options: ImportOptions | None = None,
+                     progress: Callable[[float, str], None] | None = None) -> tuple[ImportReport, object | None]:
     """Import one .mtlx file into bpy.data. Returns the report and the build result (None on errors).
 
     Nothing is created when the document has errors: they are all collected first, then reported together.
     """
     options = options or ImportOptions()
+    progress = progress or (lambda fraction, message: None)
     report = ImportReport(file=path)
+    progress(0.0, "reading")
     try:
         doc = read_file(path, search_paths=options.search_paths, strict=options.strict)
     except MtlxError as exc:
         report.errors.append(str(exc))
         return report, None
+    progress(0.1, "validating")
     library = load_library(options.search_paths)
     issues = list(doc.read_issues) + validate_document(doc, library)
     report.errors += [str(i) for i in issues if i.severity is Severity.ERROR]
     report.warnings += [str(i) for i in issues if i.severity is Severity.WARNING]
     if report.errors:
         return report, None
+    progress(0.2, "planning")
     plan = plan_document(doc, library)
     report.errors += [str(i) for i in plan.issues if i.severity is Severity.ERROR]
     report.warnings += [str(i) for i in plan.issues if i.severity is Severity.WARNING]
@@ -40,14 +45,16 @@ def import_materialx(path: str, options: ImportOptions | None = None) -> tuple[I
         return report, None
     from .builder.trees import build_plan
 
+    progress(0.3, "building")
     with _rollback_on_failure():
-        result = build_plan(plan)
+        result = build_plan(plan, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
     report.warnings += result.warnings
     top_level = [g for k, g in result.groups.items() if "/" not in k or k == DOCUMENT_KEY]
     from .exporter import record_source
 
     report.source = record_source(_source_text(path, doc), path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
+    progress(1.0, "done")
     report.node_groups = [g.name for k, g in result.groups.items() if not k.startswith("mx/")]
     report.nodes = result.node_count
     report.max_depth = max((t.depth for t in plan.trees), default=0)

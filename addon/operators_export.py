@@ -44,6 +44,18 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
         items=(("relative", "Relative", "Relative to the exported file"), ("absolute", "Absolute", "Full paths")))
     backup: BoolProperty(name="Keep Backup", default=False,  # type: ignore[valid-type]
                          description="Keep the file being replaced as <file>.bak")
+    node_group: StringProperty(name="Node Group", default="",  # type: ignore[valid-type]
+                               description="The group to export with Selected Node Group (default: the active one)")
+
+    def invoke(self, context, event):
+        from .preferences import export_defaults
+
+        defaults = export_defaults(context)
+        if not self.properties.is_property_set("surface"):
+            self.surface = defaults.surface
+        if not self.properties.is_property_set("flatten"):
+            self.flatten = defaults.flatten
+        return ExportHelper.invoke(self, context, event)
 
     def execute(self, context):
         from .exporter import ExportOptions, export_materialx
@@ -59,13 +71,14 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
         elif self.selection == "ALL_MATERIALS":
             materials = [m for m in bpy.data.materials if m.node_tree is not None and m.users]
         else:
-            group = _active_group(context)
+            group = bpy.data.node_groups.get(self.node_group) if self.node_group else _active_group(context)
             if group is None:
                 self.report({"ERROR"}, "No node group is being edited or selected")
                 return {"CANCELLED"}
             groups = [group]
-        options = ExportOptions(surface=self.surface, flatten=self.flatten, texture_paths=self.texture_paths,
-                                backup=self.backup)
+        from .preferences import export_options_from
+
+        options = export_options_from(self, context, ExportOptions)
         try:
             report = export_materialx(self.filepath, materials, groups, options)
         except Exception as exc:  # the write is atomic: the destination is untouched

@@ -50,8 +50,11 @@ class TreeBuilder:
         self._interfaces: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
         self._recipe_groups: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
 
-    def build(self) -> BuildResult:
-        for tree_plan in self.plan.trees:
+    def build(self, progress=None) -> BuildResult:
+        count = len(self.plan.trees)
+        for i, tree_plan in enumerate(self.plan.trees):
+            if progress is not None and i % 8 == 0:
+                progress(i / count, f"building {tree_plan.name}")
             if tree_plan.kind == "material":
                 self._build_material(tree_plan)
             else:
@@ -255,5 +258,7 @@ def _json(value: dict) -> str:
     return json.dumps(value)
 
 
-def build_plan(plan: ImportPlan) -> BuildResult:
-    return TreeBuilder(plan).build()
+def build_plan(plan: ImportPlan, progress=None) -> BuildResult:
+    """Build every tree of a plan; ``progress(fraction, message)`` is called as trees are built (an exception
+    it raises stops the build, and the importer rolls back what was made)."""
+    return TreeBuilder(plan).build(progress)
