@@ -60,6 +60,18 @@ def single(bl_idname: str, inputs: Mapping[str, str], outputs: Mapping[str, str]
     )
 
 
+def make_recipe(nodes: list[BNode], inputs: Mapping, outputs: Mapping, links: list, exact: bool = True,
+                note: str = "", hook: str = "") -> Recipe:
+    """A multi-node recipe from plain lists and dicts (frozen here, so table entries stay immutable)."""
+    return Recipe(nodes=tuple(nodes), inputs=MappingProxyType({k: tuple(v) for k, v in inputs.items()}),
+                  outputs=MappingProxyType(dict(outputs)), links=tuple(links), exact=exact, note=note, hook=hook)
+
+
+def bnode(key: str, bl_idname: str, defaults: Mapping | None = None, **props: Any) -> BNode:
+    """A recipe node: RNA properties as keywords, fixed socket defaults by identifier."""
+    return BNode(key, bl_idname, MappingProxyType(props), MappingProxyType(dict(defaults or {})))
+
+
 @dataclass(frozen=True)
 class Entry:
     """How one MaterialX category maps. ``recipe`` picks a Recipe for a given nodedef (or None: not mapped)."""

@@ -2,15 +2,9 @@
 
 import importlib
 
-FAMILIES = ("math", "color", "vector", "geometry", "texture", "shading")
+FAMILIES = ("math", "math_more", "color", "color_more", "geometry", "texture", "shading")
 
 
 def load_all() -> None:
     for name in FAMILIES:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            continue
-        module.register_family()
+        importlib.import_module(f"{__name__}.{name}").register_family()

@@ -340,8 +340,6 @@ _GRAPH = "nodegraph implementation expanded (exact through its member nodes)"
 
 
 def register_family() -> None:
-    from . import color_more
-
     e = Entry
     register(
         # adjustment
@@ -375,4 +373,3 @@ def register_family() -> None:
         e("srgb_displayp3_to_lin_rec709", _primaries("srgb_displayp3_to_lin_rec709", "lin_displayp3_to_lin_rec709",
                                                      srgb=True), "sRGB decode, then the Display P3 matrix", FAMILY),
     )
-    color_more.register_family()

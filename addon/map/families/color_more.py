@@ -134,15 +134,9 @@ def _per_type(float_recipe: Recipe | None, color3_recipe: Recipe | None) -> Reci
 
 
 _MERGES = ("disjointover", "in", "mask", "matte", "out", "over", "premult", "unpremult")
-_registered = False
 
 
 def register_family() -> None:
-    """Idempotent: color.py calls it, and FAMILIES may list this module as well."""
-    global _registered
-    if _registered:
-        return
-    _registered = True
     e = Entry
     register(
         e("plus", _per_type(_PLUS_FLOAT, _PLUS_COLOR3), "multiply-add", FAMILY),

@@ -11,10 +11,8 @@ texcoords keep z = 0 as the type mapping promises.
 
 from __future__ import annotations
 
-from types import MappingProxyType
-
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, port_types, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, make_recipe, port_types, register, single
 
 SPACE_HOOK = "space"
 # MaterialX space names -> Vector Transform spaces. "model" is the object's own space before instancing,
@@ -22,52 +20,44 @@ SPACE_HOOK = "space"
 BLENDER_SPACE = {"object": "OBJECT", "model": "OBJECT", "world": "WORLD"}
 
 
-def _recipe(nodes: list[BNode], inputs: dict, outputs: dict, links: list, exact: bool = True, note: str = "",
-            hook: str = "") -> Recipe:
-    return Recipe(nodes=tuple(nodes), inputs=MappingProxyType({k: tuple(v) for k, v in inputs.items()}),
-                  outputs=MappingProxyType(outputs), links=tuple(links), exact=exact, note=note, hook=hook)
-
-
-def _node(key: str, bl_idname: str, defaults: dict | None = None, **props) -> BNode:
-    return BNode(key, bl_idname, MappingProxyType(props), MappingProxyType(defaults or {}))
 
 
 def _transform(vector_type: str, nd: NodeDef) -> BNode:
     """The Vector Transform from world space to the nodedef's default space, keyed "xf": the space hook sets
     ``convert_to`` on the variant an instance with another ``space`` gets."""
-    return _node("xf", "ShaderNodeVectorTransform", vector_type=vector_type, convert_from="WORLD",
+    return bnode("xf", "ShaderNodeVectorTransform", vector_type=vector_type, convert_from="WORLD",
                  convert_to=BLENDER_SPACE.get(_space_default(nd), "WORLD"))
 
 
 def _to_space(source: BNode, socket: str, vector_type: str, nd: NodeDef) -> Recipe:
-    return _recipe([source, _transform(vector_type, nd)], {}, {"out": ("xf", "Vector")},
+    return make_recipe([source, _transform(vector_type, nd)], {}, {"out": ("xf", "Vector")},
                    [((source.key, socket), ("xf", "Vector"))], hook=SPACE_HOOK)
 
 
 def _position(nd: NodeDef) -> Recipe | None:
-    return _to_space(_node("geo", "ShaderNodeNewGeometry"), "Position", "POINT", nd)
+    return _to_space(bnode("geo", "ShaderNodeNewGeometry"), "Position", "POINT", nd)
 
 
 def _normal(nd: NodeDef) -> Recipe | None:
     # Vector Transform of type NORMAL uses the inverse transpose, as a normal transform must.
-    return _to_space(_node("geo", "ShaderNodeNewGeometry"), "Normal", "NORMAL", nd)
+    return _to_space(bnode("geo", "ShaderNodeNewGeometry"), "Normal", "NORMAL", nd)
 
 
 def _tangent(nd: NodeDef) -> Recipe | None:
     # MaterialX's hardware generators read the mesh's UV tangent (MikkTSpace), which is Blender's UV tangent.
     # Its OSL generator uses normalize(dPdu), the renderer's own parametric tangent: no fixed meaning on a mesh.
-    tan = _node("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
+    tan = bnode("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
     return _to_space(tan, "Tangent", "VECTOR", nd)
 
 
 def _bitangent(nd: NodeDef) -> Recipe | None:
     # MaterialX's hardware generators build the bitangent as normalize(cross(N, T)) (implicit bitangents), with
     # no MikkTSpace sign, so mirrored UV islands read the same way in both.
-    geo = _node("geo", "ShaderNodeNewGeometry")
-    tan = _node("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
-    cross = _node("cross", "ShaderNodeVectorMath", operation="CROSS_PRODUCT")
-    unit = _node("unit", "ShaderNodeVectorMath", operation="NORMALIZE")
-    return _recipe([geo, tan, cross, unit, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
+    geo = bnode("geo", "ShaderNodeNewGeometry")
+    tan = bnode("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
+    cross = bnode("cross", "ShaderNodeVectorMath", operation="CROSS_PRODUCT")
+    unit = bnode("unit", "ShaderNodeVectorMath", operation="NORMALIZE")
+    return make_recipe([geo, tan, cross, unit, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
                    [(("geo", "Normal"), ("cross", "Vector")), (("tan", "Tangent"), ("cross", "Vector_001")),
                     (("cross", "Vector"), ("unit", "Vector")), (("unit", "Vector"), ("xf", "Vector"))],
                    hook=SPACE_HOOK)
@@ -75,9 +65,9 @@ def _bitangent(nd: NodeDef) -> Recipe | None:
 
 def _viewdirection(nd: NodeDef) -> Recipe | None:
     # OSL's I points from the eye to the surface; Blender's Incoming points back to the eye.
-    geo = _node("geo", "ShaderNodeNewGeometry")
-    neg = _node("neg", "ShaderNodeVectorMath", {"Scale": -1.0}, operation="SCALE")
-    return _recipe([geo, neg, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
+    geo = bnode("geo", "ShaderNodeNewGeometry")
+    neg = bnode("neg", "ShaderNodeVectorMath", {"Scale": -1.0}, operation="SCALE")
+    return make_recipe([geo, neg, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
                    [(("geo", "Incoming"), ("neg", "Vector")), (("neg", "Vector"), ("xf", "Vector"))],
                    hook=SPACE_HOOK)
 
@@ -102,8 +92,8 @@ def _geomcolor(nd: NodeDef) -> Recipe | None:
         return single("ShaderNodeVertexColor", {}, {"out": "Color"}, props={"layer_name": ""}, hook="uvmap")
     if out == "float":
         # The float variant is the first channel; Blender's colour -> float conversion would be a luminance.
-        return _recipe([_node("vc", "ShaderNodeVertexColor", layer_name=""), _node("sep", "ShaderNodeSeparateColor")],
-                       {}, {"out": ("sep", "Red")}, [(("vc", "Color"), ("sep", "Color"))], hook="uvmap")
+        nodes = [bnode("vc", "ShaderNodeVertexColor", layer_name=""), bnode("sep", "ShaderNodeSeparateColor")]
+        return make_recipe(nodes, {}, {"out": ("sep", "Red")}, [(("vc", "Color"), ("sep", "Color"))], hook="uvmap")
     return None
 
 
@@ -126,9 +116,9 @@ def _bump(nd: NodeDef) -> Recipe | None:
     # MaterialX's bump is normalmap(heighttonormal(height)): screen-space height slopes in texture space with a
     # 1/16 Sobel factor, tangent-space normal scaled by `scale`. Blender's Bump measures slopes in object
     # space; Distance = scale / 16 matches MaterialX where one UV unit spans one Blender unit.
-    mul = _node("mul", "ShaderNodeMath", {"Value_001": 1.0 / 16.0}, operation="MULTIPLY", use_clamp=False)
-    bump = _node("bump", "ShaderNodeBump", {"Strength": 1.0}, invert=False)
-    return _recipe([mul, bump], {"height": [("bump", "Height")], "scale": [("mul", "Value")],
+    mul = bnode("mul", "ShaderNodeMath", {"Value_001": 1.0 / 16.0}, operation="MULTIPLY", use_clamp=False)
+    bump = bnode("bump", "ShaderNodeBump", {"Strength": 1.0}, invert=False)
+    return make_recipe([mul, bump], {"height": [("bump", "Height")], "scale": [("mul", "Value")],
                                  "normal": [("bump", "Normal")]}, {"out": ("bump", "Normal")},
                    [(("mul", "Value"), ("bump", "Distance"))], exact=False,
                    note="Blender's Bump differentiates the height in object space, MaterialX's in texture space "

@@ -341,7 +341,4 @@ ENTRIES = (
 
 
 def register_family() -> None:
-    from . import math_more  # imported here: it builds on this module
-
     register(*(Entry(e.category, e.recipe, doc=e.doc, family="math") for e in ENTRIES))
-    math_more.register_family()

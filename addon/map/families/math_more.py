@@ -219,13 +219,7 @@ ENTRIES = (
     *(Entry(c, _unsupported, doc="unsupported: no matrix sockets in shader trees")
       for c in ("creatematrix", "determinant", "invertmatrix", "transformmatrix", "transpose")),
 )
-_registered = False
 
 
 def register_family() -> None:
-    """Registered by ``math.register_family``; safe to list in FAMILIES too."""
-    global _registered
-    if _registered:
-        return
-    _registered = True
     register(*(Entry(e.category, e.recipe, doc=e.doc, family="math") for e in ENTRIES))

@@ -11,22 +11,12 @@ and become placeholders (as do the graphs built on them: unifiednoise2d/3d, rand
 
 from __future__ import annotations
 
-from types import MappingProxyType
-
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, port_types, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, make_recipe, port_types, register, single
 
 IMAGE_HOOK = "image"
 
 
-def _recipe(nodes: list[BNode], inputs: dict, outputs: dict, links: list, exact: bool = True, note: str = "",
-            hook: str = "") -> Recipe:
-    return Recipe(nodes=tuple(nodes), inputs=MappingProxyType({k: tuple(v) for k, v in inputs.items()}),
-                  outputs=MappingProxyType(outputs), links=tuple(links), exact=exact, note=note, hook=hook)
-
-
-def _node(key: str, bl_idname: str, defaults: dict | None = None, **props) -> BNode:
-    return BNode(key, bl_idname, MappingProxyType(props), MappingProxyType(defaults or {}))
 
 
 def _image(nd: NodeDef) -> Recipe | None:
@@ -40,14 +30,14 @@ def _image(nd: NodeDef) -> Recipe | None:
     out = port_types(nd)[1].get("out")
     if out in ("color3", "color4", "vector3", "vector4"):
         return single("ShaderNodeTexImage", {"texcoord": "Vector"}, {"out": "Color"}, hook=IMAGE_HOOK)
-    tex = _node("tex", "ShaderNodeTexImage")
-    sep = _node("sep", "ShaderNodeSeparateColor", mode="RGB")
+    tex = bnode("tex", "ShaderNodeTexImage")
+    sep = bnode("sep", "ShaderNodeSeparateColor", mode="RGB")
     if out == "float":
-        return _recipe([tex, sep], {"texcoord": [("tex", "Vector")]}, {"out": ("sep", "Red")},
+        return make_recipe([tex, sep], {"texcoord": [("tex", "Vector")]}, {"out": ("sep", "Red")},
                        [(("tex", "Color"), ("sep", "Color"))], hook=IMAGE_HOOK)
     if out == "vector2":
-        comb = _node("comb", "ShaderNodeCombineXYZ", {"Z": 0.0})
-        return _recipe([tex, sep, comb], {"texcoord": [("tex", "Vector")]}, {"out": ("comb", "Vector")},
+        comb = bnode("comb", "ShaderNodeCombineXYZ", {"Z": 0.0})
+        return make_recipe([tex, sep, comb], {"texcoord": [("tex", "Vector")]}, {"out": ("comb", "Vector")},
                        [(("tex", "Color"), ("sep", "Color")), (("sep", "Red"), ("comb", "X")),
                         (("sep", "Green"), ("comb", "Y"))], hook=IMAGE_HOOK)
     return None
@@ -56,13 +46,13 @@ def _image(nd: NodeDef) -> Recipe | None:
 def _mix_node(out: str) -> tuple[BNode, str, str, str] | None:
     """A Mix node for a MaterialX value type: (node, A socket, B socket, result socket)."""
     if out == "float":
-        return _node("mix", "ShaderNodeMix", data_type="FLOAT", clamp_factor=True), "A_Float", "B_Float", \
+        return bnode("mix", "ShaderNodeMix", data_type="FLOAT", clamp_factor=True), "A_Float", "B_Float", \
             "Result_Float"
     if out in ("color3", "color4"):
-        return (_node("mix", "ShaderNodeMix", data_type="RGBA", blend_type="MIX", clamp_factor=True,
+        return (bnode("mix", "ShaderNodeMix", data_type="RGBA", blend_type="MIX", clamp_factor=True,
                       clamp_result=False), "A_Color", "B_Color", "Result_Color")
     if out in ("vector2", "vector3", "vector4"):
-        return (_node("mix", "ShaderNodeMix", data_type="VECTOR", factor_mode="UNIFORM", clamp_factor=True),
+        return (bnode("mix", "ShaderNodeMix", data_type="VECTOR", factor_mode="UNIFORM", clamp_factor=True),
                 "A_Vector", "B_Vector", "Result_Vector")
     return None
 
@@ -76,8 +66,8 @@ def _ramp(low: str, high: str, axis: str):
         if found is None:
             return None
         mix, a, b, result = found
-        sep = _node("sep", "ShaderNodeSeparateXYZ")
-        return _recipe([sep, mix], {low: [("mix", a)], high: [("mix", b)], "texcoord": [("sep", "Vector")]},
+        sep = bnode("sep", "ShaderNodeSeparateXYZ")
+        return make_recipe([sep, mix], {low: [("mix", a)], high: [("mix", b)], "texcoord": [("sep", "Vector")]},
                        {"out": ("mix", result)}, [(("sep", axis), ("mix", "Factor_Float"))])
 
     return recipe
@@ -93,9 +83,9 @@ def _split(low: str, high: str, axis: str):
         if found is None:
             return None
         mix, a, b, result = found
-        sep = _node("sep", "ShaderNodeSeparateXYZ")
-        less = _node("less", "ShaderNodeMath", operation="LESS_THAN", use_clamp=False)
-        return _recipe([sep, less, mix],
+        sep = bnode("sep", "ShaderNodeSeparateXYZ")
+        less = bnode("less", "ShaderNodeMath", operation="LESS_THAN", use_clamp=False)
+        return make_recipe([sep, less, mix],
                        {low: [("mix", b)], high: [("mix", a)], "center": [("less", "Value_001")],
                         "texcoord": [("sep", "Vector")]},
                        {"out": ("mix", result)},
