@@ -2,7 +2,7 @@
 
 1. core: read, validate, evaluate every graph output, flatten (for tools that can't read nesting);
 2. Blender: import as nested node groups, save a .blend, render a Cycles preview (EXR + PNG);
-3. export back to MaterialX when the exporter is present.
+3. export it back to MaterialX and check the export equals the original (core model equality).
 
 Usage: python scripts/main_job.py [SAMPLE.mtlx] [--out DIR]
 """
@@ -84,15 +84,18 @@ def main() -> int:
     for suffix in (".exr", ".png"):
         print(f"wrote {render_preview(built, str(out / (stem + suffix)))}")
 
-    try:
-        from mtlx_bridge.addon.exporter import export_materialx
-    except ImportError:
-        print("export: not available in this build")
-        return 0
-    exported = export_materialx(out / f"{stem}.export.mtlx")
-    print(f"wrote {exported}")
-    return 0
+    from mtlx_bridge.addon.exporter import export_materialx, imported_from
+    from mtlx_bridge.mtlx_core.model import first_difference
 
+    materials, groups = imported_from(report.source)
+    exported = out / f"{stem}.export.mtlx"
+    export = export_materialx(exported, materials, groups, source=report.source)
+    for line in export.warnings:
+        print(line)
+    difference = first_difference(doc, read_file(exported, search_paths=[str(Path(args.sample).parent)]))
+    print(f"wrote {exported}")
+    print("round trip: the export equals the original" if difference is None else f"round trip: {difference}")
+    return 0 if difference is None else 1
 
 if __name__ == "__main__":
     sys.exit(main())
