@@ -62,6 +62,10 @@ def setup_recipe_scene(material: bpy.types.Material, size: int = RECIPE_SIZE, sa
     scene.collection.objects.link(cam)
     scene.camera = cam
     if shape != "PLANE":
+        # A grey world lights the side the sun misses (and shows glass and metal something to reflect).
+        world = bpy.data.worlds.get("mtlx_preview_world") or bpy.data.worlds.new("mtlx_preview_world")
+        world.color = (0.18, 0.18, 0.18)
+        scene.world = world
         light_data = bpy.data.lights.new("mtlx_sun", type="SUN")
         light_data.energy = 3.0
         light = bpy.data.objects.new("mtlx_sun", light_data)
