@@ -110,7 +110,8 @@ def _refuse_dtd(data: bytes, filename: str) -> None:
     codec = _parser_codec(data)
     if match is None and not _ASCII_SUPERSET_RE.match(codec):
         try:
-            text = data.decode(codec, "replace").encode("utf-8")
+            # surrogatepass: UTF-7 can spell a lone surrogate, which strict UTF-8 encoding refuses.
+            text = data.decode(codec, "replace").encode("utf-8", "surrogatepass")
         except LookupError:
             raise MtlxParseError(f"unsupported character encoding '{codec}'", filename, 1) from None
         match = _DTD_RE.search(text)
@@ -193,8 +194,13 @@ class _Builder:
         parts = self.texts.pop()
         if parts:
             text = "".join(parts)
-            # Indentation is not content: only text with something in it is kept, then whole.
-            el.text = text if text.strip() else None
+            # Indentation is not content: only text with something in it is kept. Beside child elements, the
+            # whitespace around it is the layout's (the writer indents children), so it is stripped there;
+            # otherwise writing and reading again would grow it every time.
+            if not text.strip():
+                el.text = None
+            else:
+                el.text = text.strip() if el.children else text
         self.declared.pop()
         self.scopes.pop()
 
