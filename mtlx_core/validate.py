@@ -63,6 +63,7 @@ from .validate_types import (
     is_legacy_version,
     strongly_connected,
 )
+from .values import shorten
 
 ERROR, WARNING, INFO = Severity.ERROR, Severity.WARNING, Severity.INFO
 # MaterialX's isValidName: letters, digits, '_' and ':' (the namespace separator).
@@ -158,6 +159,10 @@ class _Validator:
         if name not in self.valid_names:
             if _VALID_NAME_RE.match(name):
                 self.valid_names.add(name)
+            elif "/" in name:
+                # Name paths join names with '/': 'a/b' would be the same path as graph b inside graph a.
+                self._report(el, ERROR, "invalid-name", f"name '{shorten(name)}' contains '/', the name-path "
+                             "separator (MaterialX refuses it)", index)
             else:
                 self._report(el, WARNING, "invalid-name", f"name '{name}' has characters MaterialX refuses "
                              "(letters, digits, '_' and the namespace separator ':' only)", index)
@@ -249,7 +254,7 @@ class _Validator:
         if problem == "?":  # the same few value strings recur thousands of times in big documents
             problem = self.value_problems[key] = invalid_value(type_name, text)
         if problem:
-            self._report(el, ERROR, "bad-value", f"invalid {type_name} value '{text}': {problem}", index)
+            self._report(el, ERROR, "bad-value", f"invalid {type_name} value '{shorten(text)}': {problem}", index)
 
     def _check_connection(self, port: Port, owner: Element, index: int) -> None:
         attrs = port.attrs

@@ -38,12 +38,35 @@ class MtlxValueError(MtlxError):
     """A value string does not fit its declared type."""
 
 
+# MaterialX reads float values as 32-bit and integers as 32-bit signed: beyond these it reads no value at all.
+FLOAT32_MAX = 3.4028234663852886e38
+INT32_RANGE = (-(2**31), 2**31 - 1)
+
+
+def shorten(text: str, limit: int = 60) -> str:
+    """A value as a message quotes it: whole when short, else its start and its length."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 def _parse_float(text: str) -> float:
     text = text.strip()
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
-        raise MtlxValueError(f"'{text}' is not a number") from None
+        raise MtlxValueError(f"'{shorten(text)}' is not a number") from None
+    if not abs(value) <= FLOAT32_MAX:  # also true for nan
+        raise MtlxValueError(f"'{shorten(text)}' is not a finite 32-bit float (MaterialX reads it as no value)")
+    return value
+
+
+def _parse_int(text: str) -> int:
+    try:
+        value = int(text.strip())
+    except ValueError:
+        raise MtlxValueError(f"'{shorten(text)}' is not an integer") from None
+    if not INT32_RANGE[0] <= value <= INT32_RANGE[1]:
+        raise MtlxValueError(f"'{shorten(text)}' is outside the 32-bit integer range MaterialX reads")
+    return value
 
 
 def _numbers(text: str) -> list[str]:
@@ -60,35 +83,29 @@ def parse_value(type_name: str, text: str) -> Value:
             return _parse_float(text)
         parts = _numbers(text)
         if len(parts) != size:
-            raise MtlxValueError(f"'{text}' has {len(parts)} components; {type_name} needs {size}")
+            raise MtlxValueError(f"'{shorten(text)}' has {len(parts)} components; {type_name} needs {size}")
         return tuple(_parse_float(p) for p in parts)
     if type_name == "integer":
-        try:
-            return int(text.strip())
-        except ValueError:
-            raise MtlxValueError(f"'{text}' is not an integer") from None
+        return _parse_int(text)
     if type_name == "boolean":
         lowered = text.strip().lower()
         if lowered in ("true", "1"):
             return True
         if lowered in ("false", "0"):
             return False
-        raise MtlxValueError(f"'{text}' is not a boolean")
+        raise MtlxValueError(f"'{shorten(text)}' is not a boolean")
     if type_name.endswith("array"):
         base = type_name[: -len("array")]
         if base in STRING_TYPES:
             return tuple(p.strip() for p in text.split(",")) if text.strip() else ()
         if base == "integer":
-            try:
-                return tuple(int(p) for p in _numbers(text))
-            except ValueError:
-                raise MtlxValueError(f"'{text}' is not a list of integers") from None
+            return tuple(_parse_int(p) for p in _numbers(text))
         size = VECTOR_SIZES.get(base, 1)
         nums = [_parse_float(p) for p in _numbers(text)]
         if size == 1:
             return tuple(nums)
         if len(nums) % size:
-            raise MtlxValueError(f"'{text}' is not a whole number of {base} values")
+            raise MtlxValueError(f"'{shorten(text)}' is not a whole number of {base} values")
         return tuple(tuple(nums[i : i + size]) for i in range(0, len(nums), size))
     return text
 

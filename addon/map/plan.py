@@ -29,6 +29,7 @@ GROUP_INPUT = "__group_input__"
 GROUP_OUTPUT = "__group_output__"
 DOCUMENT_KEY = "__document__"
 LOCATION_SCALE = 200.0  # Blender units per MaterialX xpos/ypos unit; export divides by the same factor
+MAX_PLACEHOLDER_INPUTS = 256  # sockets on a placeholder group; a node may list more (hostile input)
 MATERIAL_CATEGORIES = frozenset({"surfacematerial", "volumematerial"})
 _CONNECTING = ("nodename", "nodegraph", "interfacename", "output")
 
@@ -284,7 +285,11 @@ class Planner:
         """
         per_instance = any(is_property_only(i.type) for i in nodedef.inputs())
         key = f"mx/{nodedef.name}" + (f"/{instance.name_path}" if per_instance else "")
-        if key in self.trees or key in self._pending:
+        if key in self._pending:
+            self._issue(Severity.ERROR, f"nodedef '{nodedef.name}' is implemented by a graph that uses itself "
+                        "(a recursive definition can't be expanded)", instance)
+            return key
+        if key in self.trees:
             return key
         self._pending.add(key)
         self._instances.append(instance)
@@ -311,7 +316,13 @@ class Planner:
         outputs = source.outputs() or [Output("output", {"name": "out", "type": el.type})]
         tree = TreePlan(key=key, kind="group", name=key,
                         props={"mtlx_placeholder": el.category, "mtlx_nodedef": nodedef.name if nodedef else ""})
-        tree.inputs = [self._socket(i) for i in source.inputs()]
+        inputs = source.inputs()
+        if len(inputs) > MAX_PLACEHOLDER_INPUTS:
+            # Each interface socket costs time in proportion to the sockets already there (quadratic in total).
+            self._issue(Severity.WARNING, f"'{el.category}' has {len(inputs)} inputs; its placeholder shows the "
+                        f"first {MAX_PLACEHOLDER_INPUTS} (all are kept for export)", el)
+            inputs = inputs[:MAX_PLACEHOLDER_INPUTS]
+        tree.inputs = [self._socket(i) for i in inputs]
         tree.outputs = [self._socket(o) for o in outputs]
         self._add_tree(tree)
         return key
