@@ -108,7 +108,9 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     library = load_library(options.search_paths)
     trees = gather(materials, node_groups)
     from .map.reverse import reverse_node  # the table read backwards, for nodes that never were MaterialX
+    from .map.reverse_export import expand_natives, finish_filenames
 
+    natives = expand_natives(trees, library, options.surface)  # native nodes -> the MaterialX nodes they are
     unmapper = Unmapper(trees, library, reverse=lambda n: reverse_node(n, library, options.surface))
     doc = _base_document([*materials, *node_groups], source)
     scratch = Document()
@@ -131,11 +133,12 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
         _put(doc, unmapper.graph_element(tree, name, scratch), placed, report)
         report.nodegraphs.append(name)
     report.unsupported = unmapper.report.unsupported
-    report.warnings += [str(i) for i in unmapper.report.issues]
+    report.warnings += natives.warnings + [str(i) for i in unmapper.report.issues]
     if options.flatten:
         from ..mtlx_core.flatten import flatten_document
 
         doc = flatten_document(doc, library)
+    finish_filenames(doc, str(path), options.texture_paths, natives.files)
     write_file(doc, path, backup=options.backup)
     return report
 

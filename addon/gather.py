@@ -7,6 +7,7 @@ used twice is gathered once and instanced twice.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -14,8 +15,10 @@ from typing import Any
 _SELECTING_PROPS = ("operation", "data_type", "blend_type", "interpolation_type", "mode", "convert_from",
                     "convert_to", "vector_type", "space", "uv_map", "attribute_name", "attribute_type",
                     "clamp_factor", "clamp_result", "use_clamp", "extension", "interpolation", "projection",
-                    "distribution", "subsurface_method", "component", "target")
+                    "distribution", "subsurface_method", "component", "target", "factor_mode", "clamp_type",
+                    "clamp", "rotation_type", "invert", "layer_name")
 _SKIP_SOCKETS = frozenset({"__extend__"})
+_VALUE_ON_OUTPUT = frozenset({"ShaderNodeValue", "ShaderNodeRGB"})  # their value is an output's default_value
 
 
 @dataclass
@@ -95,7 +98,7 @@ def _custom(id_or_node) -> dict[str, Any]:
     return out
 
 
-def _gather_node(node) -> GNode:
+def _gather_node(node, into: dict[int, list], out_of: dict[int, list]) -> GNode:
     g = GNode(node.name, node.bl_idname, node.label, (float(node.location[0]), float(node.location[1])))
     for prop in _SELECTING_PROPS:
         if hasattr(node, prop):
@@ -107,22 +110,27 @@ def _gather_node(node) -> GNode:
             continue
         gs = GSocket(sock.identifier, sock.name, sock.type, _plain(getattr(sock, "default_value", None)),
                      sock.enabled)
-        live = [lk for lk in sock.links if not lk.is_muted]
+        live = into.get(sock.as_pointer(), [])
         gs.links = [(lk.from_node.name, lk.from_socket.identifier) for lk in live]
         gs.from_kind = live[0].from_socket.type if live else ""
         g.inputs.append(gs)
     for sock in node.outputs:
         if sock.identifier not in _SKIP_SOCKETS:
-            out = GSocket(sock.identifier, sock.name, sock.type, None, sock.enabled)
+            held = _plain(sock.default_value) if node.bl_idname in _VALUE_ON_OUTPUT else None
+            out = GSocket(sock.identifier, sock.name, sock.type, held, sock.enabled)
             # What the output feeds: the reverse table picks a nodedef whose output type fits it.
-            out.from_kind = next((lk.to_socket.type for lk in sock.links if not lk.is_muted), "")
+            feeds = out_of.get(sock.as_pointer())
+            out.from_kind = feeds[0].to_socket.type if feeds else ""
             g.outputs.append(out)
     if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
         g.group = node.node_tree.name
     if node.bl_idname == "ShaderNodeTexImage" and node.image is not None:
         img = node.image
-        g.image = {"filepath": img.filepath, "colorspace": img.colorspace_settings.name,
-                   "source": img.source}
+        import bpy
+
+        # A '//' path is relative to the .blend file: export needs the file itself.
+        g.image = {"filepath": img.filepath, "colorspace": img.colorspace_settings.name, "source": img.source,
+                   "abspath": os.path.normpath(bpy.path.abspath(img.filepath, library=img.library))}
     return g
 
 
@@ -135,9 +143,19 @@ def gather_tree(tree, name: str, kind: str, custom: dict[str, Any]) -> tuple[GTr
                 continue
             gt.interface.append(GInterfaceSocket(item.identifier, item.name, item.in_out, item.socket_type,
                                                  _plain(getattr(item, "default_value", None))))
+    # NodeSocket.links walks every link of the tree (bpy's Python property, O(links) per socket): index the
+    # live links once per tree, in the order sock.links gives them.
+    into: dict[int, list] = {}
+    out_of: dict[int, list] = {}
+    for lk in tree.links:
+        if not lk.is_muted:
+            into.setdefault(lk.to_socket.as_pointer(), []).append(lk)
+            out_of.setdefault(lk.from_socket.as_pointer(), []).append(lk)
+    for links in into.values():
+        links.sort(key=lambda lk: lk.multi_input_sort_id, reverse=True)
     children = []
     for node in tree.nodes:
-        gt.nodes.append(_gather_node(node))
+        gt.nodes.append(_gather_node(node, into, out_of))
         if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
             children.append(node.node_tree)
     return gt, children

@@ -245,7 +245,8 @@ class Planner:
     def _default_geomprops(self, tree: TreePlan, el: Node, nodedef: NodeDef) -> None:
         """An input left unset whose nodedef names a ``defaultgeomprop`` (UV0, Nworld, …) reads that geometric
         node: Blender group sockets can't default to a geometric value, so a group would read 0 instead."""
-        for nd_input in nodedef.inputs():
+        inherited = (self.library.nodedef_input(nodedef, n) for n in port_types(nodedef)[0])  # inherit= too
+        for nd_input in filter(None, inherited):
             name = nd_input.get("defaultgeomprop")
             port = el.input(nd_input.name)
             if not name or (port is not None and any(a in port.attrs for a in (*_CONNECTING, "value"))):

@@ -1,29 +1,45 @@
-"""The mapping table read backwards: which MaterialX node a native Blender node is, when it never was one.
+"""The mapping table read backwards: which MaterialX nodes a native Blender node is, when it never was one.
 
 Every one-node recipe of the table is indexed by its Blender node type and RNA properties; a native node
-matches the recipes whose properties it has, and the nodedef whose port types best fit its sockets wins. The
-record returned looks like what the importer stores on a node (``mtlx_category``, ``mtlx_nodedef``,
-``mtlx_attrs``), so unmap treats both alike. Material Output is the ``surfacematerial``.
+matches the recipes whose properties it has, whose fixed socket values it has, and that leave none of its
+linked sockets out; the nodedef whose port types best fit its sockets wins. Nodes the table can't read back
+(reverse_nodes.SPECIAL; below: the Principled BSDF, Material Output, Math comparisons, rounding, logarithms and
+clamps, Vector Math Scale and Multiply Add, Mapping and Vector Rotate) have their own expansions into
+standard-library nodes.
+
+One record per node comes out of ``reverse_node``, like what the importer stores on a node (``mtlx_category``,
+``mtlx_attrs``, ``mtlx_children``, ``mtlx_socket_inputs``/``mtlx_socket_outputs``), which unmap writes as one
+element; ``expansion`` gives all the nodes, which the export pre-pass (reverse_export.expand_natives) writes.
+
+The Principled BSDF is ``open_pbr_surface`` (or ``standard_surface``): unlinked inputs become the values
+surfaces.from_principled gives, linked ones carry their link where the conversion is the identity or a
+constant factor (a multiply node), or a type conversion; others are written as values with a warning.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 from ...mtlx_core.library import Library
-from ...mtlx_core.model import NodeDef
+from ...mtlx_core.model import Input, Node, NodeDef
+from ...mtlx_core.values import CLOSURE_TYPES, format_value, parse_value, values_equal
 from ..gather import GNode
+from . import surfaces as sf
 from .recipe import Recipe, port_types, recipe_for
-from .types import MTLX_TYPE_OF_SOCKET
+from .reverse_nodes import NO_EQUIVALENT, SPECIAL, Expansion, Feed, Part, linked, part, sock, triple, val, value_of
+from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
-_INDEX: dict[int, dict[str, list[tuple[NodeDef, Recipe]]]] = {}
+_INDEX: dict[int, tuple[Library, dict[str, list[tuple[NodeDef, Recipe]]]]] = {}
+# Categories that compute the same as a plainer one on the same Blender node: the plainer wins a tie.
+_ROUNDABOUT = frozenset({"inside", "invert", "not", "or", "and", "blur", "dot", "convert", "constant", "plus"})
 
 
 def _index(library: Library) -> dict[str, list[tuple[NodeDef, Recipe]]]:
-    index = _INDEX.get(id(library))
-    if index is None:
-        index = {}
+    hit = _INDEX.get(id(library))
+    if hit is None or hit[0] is not library:
+        index: dict[str, list[tuple[NodeDef, Recipe]]] = {}
         for nd in library.nodedefs.values():
             try:
                 recipe = recipe_for(nd)
@@ -31,52 +47,412 @@ def _index(library: Library) -> dict[str, list[tuple[NodeDef, Recipe]]]:
                 continue  # an entry that can't build this variant simply doesn't map it
             if recipe is not None and recipe.is_single:
                 index.setdefault(recipe.nodes[0].bl_idname, []).append((nd, recipe))
-        _INDEX[id(library)] = index
-    return index
+        hit = _INDEX[id(library)] = (library, index)
+    return hit[1]
 
 
-def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> int:
-    """How well a nodedef's port types fit a node's sockets (linked sockets count double)."""
+def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> float:
+    """How well a nodedef's port types fit a node's sockets (linked sockets count more)."""
     ins, outs = port_types(nd)
-    score = 0
+    score = -0.5 if nd.node in _ROUNDABOUT else 0.0
     # Blender's vector sockets carry colours and vectors alike, so what counts is what the links carry: a
     # linked input should take the type it reads, a linked output the type it feeds. Unlinked sockets only
     # break ties.
     for name, refs in recipe.inputs.items():
-        sock = node.input(refs[0][1])
-        if sock is not None and ins.get(name) == MTLX_TYPE_OF_SOCKET.get(sock.from_kind or sock.kind):
-            score += 4 if sock.links else 1
+        s = node.input(refs[0][1])
+        if s is not None and ins.get(name) == MTLX_TYPE_OF_SOCKET.get(s.from_kind or s.kind):
+            score += 4 if s.links else 1
     for name, ref in recipe.outputs.items():
-        sock = node.output(ref[1])
-        if sock is not None and outs.get(name) == MTLX_TYPE_OF_SOCKET.get(sock.from_kind or sock.kind):
-            score += 4 if sock.from_kind else 1
+        s = node.output(ref[1])
+        if s is not None and outs.get(name) == MTLX_TYPE_OF_SOCKET.get(s.from_kind or s.kind):
+            score += 4 if s.from_kind else 1
     return score
 
 
-def reverse_node(node: GNode, library: Library, surface: str = "open_pbr") -> dict[str, Any] | None:
-    """A MaterialX record for a native Blender node, or None when nothing in the table maps it."""
-    if node.bl_idname == "ShaderNodeOutputMaterial":
-        nd = library.nodedefs.get("ND_surfacematerial")
-        return _record("surfacematerial", nd, node.name, "material")
-    best: tuple[int, NodeDef] | None = None
+def _same(a: Any, b: Any) -> bool:
+    xs, ys = (tuple(v) if isinstance(v, (tuple, list)) else (v,) for v in (a, b))
+    n = min(len(xs), len(ys), 3)
+    return all(abs(float(x) - float(y)) <= 1e-6 for x, y in zip(xs[:n], ys[:n], strict=True))
+
+
+def _faithful(node: GNode, recipe: Recipe) -> bool:
+    """The recipe computes what the node does: the sockets it fixes hold those values here, unlinked, and no
+    linked socket of the node is left out."""
+    mapped = {refs[0][1] for refs in recipe.inputs.values()}
+    for ident, fixed in recipe.nodes[0].defaults.items():
+        s = node.input(ident)
+        if ident not in mapped and s is not None and (s.links or s.value is None or not _same(s.value, fixed)):
+            return False
+    return not any(s.links and s.enabled and s.identifier not in mapped for s in node.inputs)
+
+
+def table_expansion(node: GNode, library: Library) -> Expansion | None:
+    """The best faithful one-node recipe of the table, as an expansion; a Math node's Clamp is a clamp after."""
+    props = dict(node.props)
+    clamped = props.get("use_clamp") is True
+    if clamped:
+        props["use_clamp"] = False
+    best: tuple[float, NodeDef, Recipe] | None = None
     for nd, recipe in _index(library).get(node.bl_idname, []):
-        spec = recipe.nodes[0]
-        if any(node.props.get(k) != v for k, v in spec.props.items()):
+        if any(props.get(k) != v for k, v in recipe.nodes[0].props.items()) or not _faithful(node, recipe):
             continue
         score = _score(node, nd, recipe)
         if best is None or score > best[0]:
-            best = (score, nd)
+            best = (score, nd, recipe)
     if best is None:
         return None
-    nd = best[1]
-    outputs = nd.outputs()
-    return _record(nd.node, nd, node.name, "multioutput" if len(outputs) > 1 else outputs[0].type)
+    _, nd, recipe = best
+    core = Part("core" if clamped else "", nd.name, {n: sock(refs[0][1]) for n, refs in recipe.inputs.items()})
+    if not clamped:
+        return Expansion([core], {ref[1]: ("", n) for n, ref in recipe.outputs.items()})
+    return Expansion([core, Part("", "ND_clamp_float", {"in": part("core")})],
+                     {ref[1]: ("", "out") for ref in recipe.outputs.values()})
 
 
-def _record(category: str, nd: NodeDef | None, name: str, node_type: str) -> dict[str, Any]:
-    return {
-        "mtlx_category": category,
-        "mtlx_nodedef": nd.name if nd is not None else "",
-        "mtlx_attrs": json.dumps([["name", name], ["type", node_type]]),
-        "mtlx_children": "[]",
-    }
+def _math(node: GNode, library: Library) -> Expansion | None:
+    """Comparisons give 0/1 floats (the table's boolean ifgreater would not connect to a float); ROUND is
+    floor(x + 0.5) in Blender, not MaterialX's round; a logarithm to another base than e is ln(x) / ln(base)."""
+    op = node.props.get("operation")
+    if op in ("GREATER_THAN", "LESS_THAN"):
+        a, b = (sock("Value"), sock("Value_001")) if op == "GREATER_THAN" else (sock("Value_001"), sock("Value"))
+        parts = [Part("", "ND_ifgreater_float", {"value1": a, "value2": b, "in1": val(1.0), "in2": val(0.0)})]
+    elif op == "ROUND":
+        parts = [Part("half", "ND_add_float", {"in1": sock("Value"), "in2": val(0.5)}),
+                 Part("", "ND_floor_float", {"in": part("half")})]
+    elif op == "LOGARITHM" and (linked(node, "Value_001") or not _same(node.input("Value_001").value, math.e)):
+        parts = [Part("num", "ND_ln_float", {"in": sock("Value")}),
+                 Part("den", "ND_ln_float", {"in": sock("Value_001")}),
+                 Part("", "ND_divide_float", {"in1": part("num"), "in2": part("den")})]
+    else:
+        return table_expansion(node, library)
+    if node.props.get("use_clamp"):
+        parts[-1].key = "core"
+        parts.append(Part("", "ND_clamp_float", {"in": part("core")}))
+    return Expansion(parts, {"Value": ("", "out")})
+
+
+def _vector_math(node: GNode, library: Library) -> Expansion | None:
+    op = node.props.get("operation")
+    if op == "SCALE":
+        return Expansion([Part("", "ND_multiply_vector3FA", {"in1": sock("Vector"), "in2": sock("Scale")})],
+                         {"Vector": ("", "out")})
+    if op == "MULTIPLY_ADD":
+        return Expansion([Part("mul", "ND_multiply_vector3", {"in1": sock("Vector"), "in2": sock("Vector_001")}),
+                          Part("", "ND_add_vector3", {"in1": part("mul"), "in2": sock("Vector_002")})],
+                         {"Vector": ("", "out")})
+    return table_expansion(node, library)
+
+
+_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def _mapping(node: GNode) -> Expansion | None:
+    kind = node.props.get("vector_type", "POINT")
+    if linked(node, "Rotation") or kind not in ("POINT", "VECTOR", "TEXTURE", "NORMAL"):
+        return None
+    parts: list[Part] = []
+
+    def add(nodedef: str, inputs: dict[str, Feed]) -> Feed:
+        parts.append(Part(f"m{len(parts)}", nodedef, inputs))
+        return part(parts[-1].key)
+
+    def trivial(ident: str, neutral: float) -> bool:
+        return not linked(node, ident) and all(c == neutral for c in triple(value_of(node, ident, (neutral,) * 3)))
+
+    turns = [(axis, float(a)) for axis, a in zip(_AXES, value_of(node, "Rotation", (0.0,) * 3), strict=False) if a]
+    cur = sock("Vector")
+    # MaterialX rotate3d turns by -amount degrees (mx_rotate_vector3 crosses v with the axis): Blender's +a.
+    if kind in ("POINT", "VECTOR"):
+        if not trivial("Scale", 1.0):
+            cur = add("ND_multiply_vector3", {"in1": cur, "in2": sock("Scale")})
+        for axis, angle in turns:
+            cur = add("ND_rotate3d_vector3", {"in": cur, "amount": val(-math.degrees(angle)), "axis": val(axis)})
+        if kind == "POINT" and not trivial("Location", 0.0):
+            cur = add("ND_add_vector3", {"in1": cur, "in2": sock("Location")})
+    else:
+        if kind == "TEXTURE" and not trivial("Location", 0.0):
+            cur = add("ND_subtract_vector3", {"in1": cur, "in2": sock("Location")})
+        if kind == "NORMAL" and not trivial("Scale", 1.0):
+            cur = add("ND_divide_vector3", {"in1": cur, "in2": sock("Scale")})
+        for axis, angle in (reversed(turns) if kind == "TEXTURE" else turns):
+            amount = math.degrees(angle) if kind == "TEXTURE" else -math.degrees(angle)
+            cur = add("ND_rotate3d_vector3", {"in": cur, "amount": val(amount), "axis": val(axis)})
+        if kind == "TEXTURE" and not trivial("Scale", 1.0):
+            cur = add("ND_divide_vector3", {"in1": cur, "in2": sock("Scale")})
+        if kind == "NORMAL":
+            cur = add("ND_normalize_vector3", {"in": cur})
+    if not parts:
+        add("ND_dot_vector3", {"in": cur})  # an identity mapping still is a node others connect to
+    parts[-1].key = ""
+    warnings = ["Mapping: Blender divides safely (0 where Scale is 0)"] if kind in ("TEXTURE", "NORMAL") and \
+        0.0 in triple(value_of(node, "Scale", (1.0,))) else []
+    return Expansion(parts, {"Vector": ("", "out")}, warnings)
+
+
+def _vector_rotate(node: GNode) -> Expansion | None:
+    """rotate3d about the axis (MaterialX turns by -amount: Blender's angle negated, or not when inverted),
+    around Center by subtracting and adding it back."""
+    kind = node.props.get("rotation_type")
+    warnings = []
+    if kind is None:  # not gathered: the enabled sockets tell axis-angle from Euler, not X/Y/Z from each other
+        axis_in = node.input("Axis")
+        if axis_in is None or not axis_in.enabled:
+            return None
+        kind = "AXIS_ANGLE"
+    if "invert" not in node.props:
+        warnings.append("Vector Rotate: Invert was not gathered; assumed off")
+    axis = {"X_AXIS": val((1.0, 0.0, 0.0)), "Y_AXIS": val((0.0, 1.0, 0.0)), "Z_AXIS": val((0.0, 0.0, 1.0)),
+            "AXIS_ANGLE": sock("Axis")}.get(kind)
+    if axis is None:
+        return None  # Euler rotation: a linked rotation vector can't be split into angles exactly
+    parts: list[Part] = []
+    centred = linked(node, "Center") or any(triple(value_of(node, "Center", (0.0,))))
+    vec = sock("Vector")
+    if centred:
+        parts.append(Part("local", "ND_subtract_vector3", {"in1": vec, "in2": sock("Center")}))
+        vec = part("local")
+    sign = 1.0 if node.props.get("invert") else -1.0
+    if linked(node, "Angle"):
+        parts.append(Part("deg", "ND_multiply_float", {"in1": sock("Angle"), "in2": val(sign * 180.0 / math.pi)}))
+        amount = part("deg")
+    else:
+        amount = val(sign * math.degrees(float(value_of(node, "Angle", 0.0))))
+    parts.append(Part("turn" if centred else "", "ND_rotate3d_vector3", {"in": vec, "amount": amount, "axis": axis}))
+    if centred:
+        parts.append(Part("", "ND_add_vector3", {"in1": part("turn"), "in2": sock("Center")}))
+    return Expansion(parts, {"Vector": ("", "out")}, warnings)
+
+
+def _material_output(node: GNode, library: Library) -> Expansion | None:
+    warnings = [] if not linked(node, "Volume") else ["Material Output Volume is not exported with the surface"]
+    return Expansion([Part("", "ND_surfacematerial", {"surfaceshader": sock("Surface"),
+                                                     "displacementshader": sock("Displacement")})], {}, warnings)
+
+
+# -- Principled BSDF -----------------------------------------------------------------------------------------
+# Principled socket -> (MaterialX inputs a link into it feeds, conversion): "" the identity, a number a
+# constant factor (multiply node), a nodedef a type conversion, None: no exact way (written as a value).
+_BASE = ("base_color", "subsurface_color", "transmission_color")  # the inverse gives all three Base Color
+_LINKS: dict[str, dict[str, tuple[tuple[str, ...], Any]]] = {
+    "open_pbr_surface": {
+        "Base Color": (_BASE, ""), "Metallic": (("base_metalness",), ""),
+        "Diffuse Roughness": (("base_diffuse_roughness",), ""), "Roughness": (("specular_roughness",), "rough"),
+        "Anisotropic": (("specular_roughness_anisotropy",), sf.BLENDER_ANISO_SCALE), "IOR": (("specular_ior",), ""),
+        "Specular IOR Level": (("specular_weight",), 2.0), "Specular Tint": (("specular_color",), ""),
+        "Transmission Weight": (("transmission_weight",), ""), "Subsurface Weight": (("subsurface_weight",), ""),
+        "Subsurface Radius": (("subsurface_radius_scale",), "ND_convert_vector3_color3"),
+        "Subsurface Scale": (("subsurface_radius",), ""),
+        "Subsurface Anisotropy": (("subsurface_scatter_anisotropy",), ""), "Sheen Weight": (("fuzz_weight",), ""),
+        "Sheen Tint": (("fuzz_color",), ""), "Sheen Roughness": (("fuzz_roughness",), ""),
+        "Coat Weight": (("coat_weight",), ""), "Coat Tint": (("coat_color",), ""),
+        "Coat Roughness": (("coat_roughness",), ""), "Coat IOR": (("coat_ior",), ""),
+        "Coat Normal": (("geometry_coat_normal",), ""), "Thin Film Thickness": (("thin_film_thickness",), 0.001),
+        "Thin Film IOR": (("thin_film_ior",), ""), "Emission Color": (("emission_color",), ""),
+        "Emission Strength": (("emission_luminance",), ""), "Alpha": (("geometry_opacity",), ""),
+        "Normal": (("geometry_normal",), ""), "Tangent": (("geometry_tangent",), ""),
+    },
+    "standard_surface": {
+        "Base Color": (_BASE, ""), "Metallic": (("metalness",), ""), "Diffuse Roughness": ((), None),
+        "Roughness": (("specular_roughness",), ""), "IOR": (("specular_IOR",), ""),
+        "Specular IOR Level": (("specular",), 2.0), "Specular Tint": (("specular_color",), ""),
+        "Anisotropic": (("specular_anisotropy",), sf.BLENDER_ANISO_SCALE),
+        "Anisotropic Rotation": (("specular_rotation",), ""), "Transmission Weight": (("transmission",), ""),
+        "Subsurface Weight": (("subsurface",), ""),
+        "Subsurface Radius": (("subsurface_radius",), "ND_convert_vector3_color3"),
+        "Subsurface Scale": (("subsurface_scale",), ""), "Subsurface Anisotropy": (("subsurface_anisotropy",), ""),
+        "Sheen Weight": (("sheen",), ""), "Sheen Tint": (("sheen_color",), ""),
+        "Sheen Roughness": (("sheen_roughness",), ""), "Coat Weight": (("coat",), ""),
+        "Coat Tint": (("coat_color",), ""), "Coat Roughness": (("coat_roughness",), ""),
+        "Coat IOR": (("coat_IOR",), ""), "Coat Normal": (("coat_normal",), ""),
+        "Thin Film Thickness": (("thin_film_thickness",), ""), "Thin Film IOR": (("thin_film_IOR",), ""),
+        "Emission Color": (("emission_color",), ""), "Emission Strength": (("emission",), ""),
+        "Alpha": (("opacity",), "ND_convert_float_color3"), "Normal": (("normal",), ""),
+        "Tangent": (("tangent",), ""),
+    },
+}
+SURFACES = {"open_pbr": "open_pbr_surface", "standard": "standard_surface"}
+
+
+def principled_expansion(node: GNode, library: Library, surface: str = "open_pbr") -> Expansion | None:
+    category = SURFACES.get(surface, surface)
+    nd = library.nodedefs.get(f"ND_{category}_surfaceshader")
+    if nd is None or category not in _LINKS:
+        return None
+    model = sf.MODELS[category]
+    p = {s.identifier: s.value for s in node.inputs if s.value is not None}
+    values = sf.from_principled(category, p)
+    inputs: dict[str, Feed] = {name: val(v) for name, v in values.items()}
+    parts: list[Part] = []
+    warnings: list[str] = []
+    for socket, (names, conv) in _LINKS[category].items():
+        if not linked(node, socket):
+            continue
+        if conv == "rough":  # OpenPBR: Blender's roughness = r * k(anisotropy) without a coat
+            conv = _roughness_factor(node)
+        if conv is None:
+            warnings.append(f"Principled '{socket}' is linked, but its conversion to {category} can't carry a link: "
+                            "its value is exported")
+            continue
+        feed = sock(socket)
+        if conv not in ("", 1.0):
+            key = f"to_{names[0]}"
+            inputs_ = {"in1": feed, "in2": val(conv)} if isinstance(conv, float) else {"in": feed}
+            parts.append(Part(key, "ND_multiply_float" if isinstance(conv, float) else conv, inputs_))
+            feed = part(key, fallback=values.get(names[0]))
+        for name in names:
+            inputs[name] = feed
+        if socket == "Thin Film Thickness" and category == "open_pbr_surface":
+            inputs["thin_film_weight"] = val(1.0)
+        if socket in ("Anisotropic", "Coat Weight") and not linked(node, "Roughness") and category == \
+                "open_pbr_surface":
+            warnings.append(f"Principled Roughness is converted using the unlinked value of linked '{socket}'")
+    parts.append(Part("", nd.name, inputs))
+    warnings += _principled_checks(node, library, nd, category, model, p, values)
+    return Expansion(parts, {"BSDF": ("", "out")}, warnings)
+
+
+def _roughness_factor(node: GNode) -> float | None:
+    coat = node.input("Coat Weight")
+    if linked(node, "Anisotropic") or linked(node, "Coat Weight") or (coat is not None and coat.value):
+        return None  # the coat roughening has no closed-form inverse; a linked anisotropy no constant factor
+    r_eff, _ = sf.blender_roughness_to_openpbr(1.0, float(node.input("Anisotropic").value or 0.0))
+    return r_eff
+
+
+def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str, model: sf.SurfaceModel,
+                       p: dict[str, Any], values: dict[str, Any]) -> list[str]:
+    """What won't come back on import: sockets the model has no input for, and values outside the domain
+    where to_principled(from_principled(p)) == p (recomputed here with the model's own forward table)."""
+    out = []
+    if node.props.get("distribution", "MULTI_GGX") != "MULTI_GGX":
+        out.append(f"Principled distribution {node.props['distribution']} comes back as Multiscatter GGX")
+    defaults = {}
+    for name in port_types(nd)[0]:
+        port = library.nodedef_input(nd, name)
+        if port is not None and port.get("value") is not None and port.type not in CLOSURE_TYPES:
+            try:
+                defaults[name] = parse_value(port.type, port.get("value"))
+            except ValueError:
+                continue
+    inputs, memo = {**defaults, **values}, {}  # sf.to_principled, with one memo shared by all the targets
+    back = {k: v for k, e in model.targets.items() if (v := sf.evaluate(e, inputs, memo)) is not None}
+    for s in node.inputs:
+        if not s.enabled or s.value is None or s.identifier in ("Normal", "Tangent", "Coat Normal"):
+            continue
+        if s.identifier not in model.targets:
+            if s.links or any(abs(float(c)) > 1e-9 for c in (s.value if isinstance(s.value, tuple) else (s.value,))):
+                out.append(f"Principled '{s.identifier}' has no {category} input: not exported")
+        elif not s.links and s.identifier in back and not _near(back[s.identifier], s.value):
+            out.append(f"Principled '{s.identifier}' = {_fmt(s.value)} comes back as {_fmt(back[s.identifier])} "
+                       f"from {category}")
+    return out
+
+
+def _fmt(v: Any) -> str:
+    return ", ".join(f"{float(c):.6g}" for c in (tuple(v)[:3] if isinstance(v, (tuple, list)) else (v,)))
+
+
+def _near(a: Any, b: Any) -> bool:
+    xs, ys = (tuple(v)[:3] if isinstance(v, (tuple, list)) else (v,) for v in (a, b))
+    if len(xs) != len(ys):
+        xs, ys = xs * (3 // len(xs)), ys * (3 // len(ys))
+    return all(abs(float(x) - float(y)) <= 1e-4 * max(1.0, abs(float(y))) for x, y in zip(xs, ys, strict=True))
+
+
+# -- the way in: one node -> an expansion ---------------------------------------------------------------------
+def expansion(node: GNode, library: Library, surface: str = "open_pbr") -> Expansion | None:
+    """The MaterialX nodes a native Blender node is, or None when it has no exact equivalent."""
+    if node.bl_idname == "ShaderNodeBsdfPrincipled":
+        return principled_expansion(node, library, surface)
+    if node.bl_idname == "ShaderNodeOutputMaterial":
+        return _material_output(node, library)
+    if node.bl_idname == "ShaderNodeMath":
+        return _math(node, library)
+    if node.bl_idname == "ShaderNodeVectorMath":
+        return _vector_math(node, library)
+    if node.bl_idname == "ShaderNodeMapping":
+        return _mapping(node)
+    if node.bl_idname == "ShaderNodeVectorRotate":
+        return _vector_rotate(node)
+    special = SPECIAL.get(node.bl_idname)
+    if special is not None:
+        return special(node)
+    if node.bl_idname in NO_EQUIVALENT:
+        return None
+    return table_expansion(node, library)
+
+
+def _default_text(library: Library, nd: NodeDef, name: str) -> str | None:
+    port = library.nodedef_input(nd, name)
+    return port.get("value") if port is not None else None
+
+
+def record(p: Part, name: str, library: Library, socket_of, outputs: dict[str, str]) -> dict[str, Any]:
+    """A node record for one part. ``socket_of(input name, feed) -> (identifier, GSocket) | None`` finds the
+    socket holding a socket or part feed; unlinked sockets at the nodedef's default are left unwritten."""
+    nd = library.nodedefs[p.nodedef]
+    ins, outs = port_types(nd)
+    children: list[list[Any]] = []
+    sockets: dict[str, str] = {}
+    for iname, feed in p.inputs.items():
+        mtype = ins.get(iname)
+        if mtype is None:
+            continue
+        default = _default_text(library, nd, iname)
+        if feed.kind == "value":
+            text = format_value(mtype, feed.value)
+            if default is not None and values_equal(mtype, default, text) and not feed.attrs:
+                continue
+            children.append(["input", [["name", iname], ["type", mtype], ["value", text], *map(list, feed.attrs)]])
+            continue
+        found = socket_of(iname, feed)
+        if found is None:
+            continue
+        ident, gs = found
+        if not gs.links:
+            if gs.value is None or mtype in CLOSURE_TYPES or is_property_only(mtype):
+                continue
+            text = format_value(mtype, from_socket_value(mtype, gs.value))
+            if default is not None and values_equal(mtype, default, text):
+                continue
+        children.append(["input", [["name", iname], ["type", mtype]]])
+        sockets[iname] = ident
+    node_type = "multioutput" if len(outs) > 1 else next(iter(outs.values()))
+    attrs = [["name", name], ["type", node_type]]
+    probe = Node(nd.node, {"name": name, "type": node_type})
+    for _kind, payload in children:
+        probe.add(Input("input", {k: v for k, v in payload if k in ("name", "type")}))
+    if library.match(probe) is not nd:
+        attrs.append(["nodedef", nd.name])  # the written inputs alone would pick another variant
+    return {"mtlx_category": nd.node, "mtlx_nodedef": "", "mtlx_attrs": json.dumps(attrs),
+            "mtlx_children": json.dumps(children), "mtlx_socket_inputs": sockets, "mtlx_socket_outputs": outputs}
+
+
+_MEMO: dict[tuple[int, str], tuple[GNode, dict[str, Any] | None]] = {}
+
+
+def reverse_node(node: GNode, library: Library, surface: str = "open_pbr") -> dict[str, Any] | None:
+    """A MaterialX record for a native Blender node, or None when it maps to nothing this one node can say.
+
+    Only one element can come back: a part feeding the main one is written as its fallback value, or the node
+    is unsupported. The export pre-pass (reverse_export.expand_natives) writes every part."""
+    key = (id(node), surface)
+    hit = _MEMO.get(key)
+    if hit is not None and hit[0] is node:
+        return hit[1]
+    if len(_MEMO) > 20000:
+        _MEMO.clear()
+    exp = expansion(node, library, surface)
+    rec = None
+    main = next((p for p in exp.parts if p.key == ""), None) if exp is not None else None
+    # Links from outputs other parts carry would land on the main node: then the node can't be one record.
+    elsewhere = exp is not None and any(k and node.output(b) is not None and node.output(b).from_kind
+                                        for b, (k, _m) in exp.outputs.items())
+    if main is not None and not elsewhere and all(f.kind != "part" or f.value is not None
+                                                  for f in main.inputs.values()):
+        inputs = {n: (val(f.value) if f.kind == "part" else f) for n, f in main.inputs.items()}
+        outputs = {m: b for b, (k, m) in exp.outputs.items() if k == ""}
+        rec = record(Part("", main.nodedef, inputs), node.name, library,
+                     lambda _n, f: (f.ref, node.input(f.ref)) if node.input(f.ref) is not None else None, outputs)
+    _MEMO[key] = (node, rec)
+    return rec
