@@ -1,8 +1,9 @@
 """Cycles as a measuring instrument: the exact-colour recipe, and a preview scene.
 
-The recipe (measured exact to 3e-9, see shared FACTS): CPU, 4 samples, no denoising, no adaptive sampling,
-a 4x4 plane facing +Z seen by an orthographic camera (ortho_scale 2) at (0, 0, 5), Emission strength 1,
-OPEN_EXR 32-bit with no codec. EXR stays linear under any view transform. The plane is UV-mapped so pixel
+The recipe (measured exact to 3e-9, see shared FACTS): CPU, one sample (it lands on the pixel centre, so
+spatial graphs are exact too), no denoising, no adaptive sampling, a 4x4 plane facing +Z seen by an orthographic
+camera (ortho_scale 2) at (0, 0, 5), Emission strength 1, OPEN_EXR 32-bit with no codec. EXR stays linear
+under any view transform. The plane is UV-mapped so pixel
 (i, j) of an N x N render sees texcoord ((i + 0.5) / N * 0.5 + 0.25, …): the camera covers the plane's middle.
 """
 
@@ -38,7 +39,7 @@ def _clear_scene(scene: bpy.types.Scene) -> None:
         bpy.data.objects.remove(obj, do_unlink=True)
 
 
-def setup_recipe_scene(material: bpy.types.Material, size: int = RECIPE_SIZE, samples: int = 4,
+def setup_recipe_scene(material: bpy.types.Material, size: int = RECIPE_SIZE, samples: int = 1,
                        shape: str = "PLANE") -> bpy.types.Scene:
     """A scene that renders `material` with the exact-colour recipe (PLANE) or as a lit preview (SPHERE)."""
     scene = bpy.data.scenes.get("mtlx_measure") or bpy.data.scenes.new("mtlx_measure")
