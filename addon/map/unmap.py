@@ -23,13 +23,13 @@ from typing import Any
 
 from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import Library
-from ...mtlx_core.model import Comment, Element, Input, Output, make_element
+from ...mtlx_core.model import Comment, Element, make_element
 from ...mtlx_core.read import read_string
 from ...mtlx_core.values import CLOSURE_TYPES, format_value, values_equal
 from ..gather import GNode, GSocket, GTree
 from .plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from .plan import LOCATION_SCALE
-from .recipe import recipe_for
+from .recipe import port_types, recipe_for
 from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
@@ -182,9 +182,7 @@ class Unmapper:
             if link is not None and outer is not None:
                 _replace_connection(attrs, self.connection(outer, link, attrs["type"]))
             else:
-                if any(k in attrs for k in _CONNECTION[:4]):
-                    for key in _CONNECTION[:4]:
-                        attrs.pop(key, None)
+                _drop_links(attrs)
                 # An input read without a value has its type's zero in Blender: leave it unset again.
                 if "value" in attrs or not _is_zero(value):
                     _set_value(attrs, attrs["type"], value)
@@ -261,11 +259,8 @@ class Unmapper:
         nd = self.library.nodedefs.get(record.get("mtlx_nodedef", ""))
         types: dict[str, str] = {}
         if nd is not None:
-            for port_name in {p.name for p in nd.children if isinstance(p, (Input, Output))} | set(
-                    self._inherited_names(nd)):
-                port = self.library.nodedef_input(nd, port_name) or self.library.nodedef_output(nd, port_name)
-                if port is not None:
-                    types[port_name] = port.type
+            ins, outs = port_types(nd)  # inherit= chains included; an input wins over a same-named output
+            types = {**outs, **ins}
         for kind, payload in _json(record.get("mtlx_children"), []):
             if kind in ("input", "output"):
                 d = dict(payload)
@@ -281,15 +276,6 @@ class Unmapper:
                           {k: v[1] for k, v in recipe.outputs.items()}, types)
         return _Ports(dict(record.get("mtlx_socket_inputs", {})), dict(record.get("mtlx_socket_outputs", {})), types)
 
-    def _inherited_names(self, nd) -> list[str]:
-        names, seen = [], {nd.name}
-        parent = self.library.nodedefs.get(nd.get("inherit") or "")
-        while parent is not None and parent.name not in seen:
-            seen.add(parent.name)
-            names += [p.name for p in parent.children if isinstance(p, (Input, Output))]
-            parent = self.library.nodedefs.get(parent.get("inherit") or "")
-        return names
-
     def _input_attrs(self, tree: GTree, node: GNode, ports: _Ports, d: dict[str, str]) -> dict[str, str]:
         name, mtype = d.get("name", ""), d.get("type", "")
         if is_property_only(mtype) or name not in ports.inputs:
@@ -300,9 +286,7 @@ class Unmapper:
         if gs.links:
             _replace_connection(d, self.connection(tree, gs.links[0], mtype))
             return d
-        if any(k in d for k in _CONNECTION[:4]):
-            for key in _CONNECTION[:4]:
-                d.pop(key, None)  # the link was removed in Blender: the socket's value is what remains
+        _drop_links(d)  # if the link was removed in Blender, the socket's value is what remains
         _set_value(d, mtype, gs.value)
         return d
 
@@ -353,6 +337,12 @@ def _restore(kind: str, payload: Any, parent: Element) -> None:
         for child in list(holder.children):
             holder.remove(child)
             parent.add(child)
+
+
+def _drop_links(attrs: dict[str, str]) -> None:
+    """Remove a port's connection attributes, keeping its value."""
+    for key in _CONNECTION[:4]:
+        attrs.pop(key, None)
 
 
 def _replace_connection(attrs: dict[str, str], connection: dict[str, str]) -> None:
