@@ -28,6 +28,15 @@ def reset_blender() -> None:
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
 
+def clear_data() -> None:
+    """Remove what a test built (groups, materials, meshes, cameras, lights, images) without a factory reset,
+    which costs far more and must not run while a test holds preferences."""
+    import bpy
+
+    bpy.data.batch_remove([*bpy.data.node_groups, *bpy.data.materials, *bpy.data.meshes, *bpy.data.cameras,
+                           *bpy.data.lights, *bpy.data.images])
+
+
 def import_text(text: str, name: str = "doc.mtlx", folder: str | None = None):
     """Write a document to a temporary file, import it, return (report, build result)."""
     bridge()

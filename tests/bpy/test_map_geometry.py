@@ -20,7 +20,7 @@ import zlib
 
 import pytest
 
-from tests.bpy.harness import bridge, import_text, reset_blender
+from tests.bpy.harness import bridge, clear_data, import_text, reset_blender
 
 pytestmark = pytest.mark.bpy
 SIZE = 4
@@ -166,10 +166,7 @@ def _fresh_blender():
 @pytest.fixture(autouse=True)
 def _clean_data():
     yield
-    import bpy
-
-    bpy.data.batch_remove([*bpy.data.node_groups, *bpy.data.materials, *bpy.data.meshes, *bpy.data.cameras,
-                           *bpy.data.images])
+    clear_data()
 
 
 def _nodedefs(*categories: str) -> list[str]:

@@ -19,7 +19,7 @@ import zlib
 
 import pytest
 
-from tests.bpy.harness import import_text, one_node_document, render_output, reset_blender
+from tests.bpy.harness import clear_data, import_text, one_node_document, render_output, reset_blender
 
 pytestmark = pytest.mark.bpy
 
@@ -70,9 +70,7 @@ def _fresh_blender():
 @pytest.fixture(autouse=True)
 def _clean_data():
     yield
-    import bpy
-
-    bpy.data.batch_remove([*bpy.data.node_groups, *bpy.data.materials, *bpy.data.meshes, *bpy.data.cameras])
+    clear_data()
 
 
 # -- inputs -------------------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.bpy.harness import import_text, reset_blender
+from tests.bpy.harness import clear_data, import_text, reset_blender
 from tests.conftest import CORPUS, SAMPLES
 
 pytestmark = pytest.mark.bpy
@@ -54,10 +54,7 @@ def _fresh_blender():
 @pytest.fixture(autouse=True)
 def _clean_data():
     yield
-    import bpy
-
-    bpy.data.batch_remove([*bpy.data.node_groups, *bpy.data.materials, *bpy.data.meshes, *bpy.data.cameras,
-                           *bpy.data.lights, *bpy.data.images])
+    clear_data()
 
 
 def _close(got, want, tol: float = TOL) -> bool:
