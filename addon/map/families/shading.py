@@ -320,15 +320,16 @@ def _unlit(b: RecipeBuilder) -> SocketRef:
 
 # -- the build hook -------------------------------------------------------------------------------------------
 def _shading_hook(node: Any, plan_node: Any, warnings: list[str]) -> None:
-    """Per instance: wire a scatter_mode variant of the shared group, and give unset inputs their nodedef
-    defaults (the shared group's interface has none)."""
+    """Per instance: wire a scatter_mode variant of the shared group; swapping the group rebuilds the node's
+    sockets, so its values and the nodedef defaults are written again."""
     from ...builder.trees import set_socket_value
 
     mode = plan_node.props.get("mtlx_strings", {}).get("scatter_mode", {}).get("value", "R")
-    if mode in ("T", "RT") and getattr(node, "node_tree", None) is not None:
-        _use_variant(node, mode)
-    elif mode not in ("R", "T", "RT"):
+    if mode not in ("R", "T", "RT"):
         warnings.append(f"{plan_node.name}: scatter_mode '{mode}' is not R, T or RT; using R")
+    if mode not in ("T", "RT") or getattr(node, "node_tree", None) is None:
+        return  # the shared group's interface already holds the nodedef defaults (plan.interface_defaults)
+    _use_variant(node, mode)
     sockets = {s.name: s for s in node.inputs if s.identifier != "__extend__"}
     defaults = _DEFAULTS.get(plan_node.props.get("mtlx_nodedef", ""), {})
     # The node's own values win; they are set again because swapping node_tree rebuilds the sockets.
