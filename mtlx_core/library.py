@@ -17,7 +17,7 @@ import importlib.util
 import os
 import pickle
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 from .model import Document, Implementation, Input, Node, NodeDef, NodeGraph, Output
@@ -223,28 +223,21 @@ class Library:
         found = self._inherited_port(nd, name, NodeDef.output_port)
         return found if isinstance(found, Output) else None
 
+    def inherit_chain(self, nd: NodeDef) -> Iterator[NodeDef]:
+        """A nodedef, then the nodedefs it ``inherit``s from, nearest first (a loop in the chain ends it)."""
+        seen: set[str] = set()
+        current: NodeDef | None = nd
+        while current is not None and current.name not in seen:
+            yield current
+            seen.add(current.name)
+            current = self.nodedefs.get(current.get("inherit") or "")
+
     def nodedef_outputs(self, nd: NodeDef) -> list[Output]:
         """A nodedef's outputs; a derived version that declares none has its base's (``inherit=``)."""
-        seen: set[str] = set()
-        current: NodeDef | None = nd
-        while current is not None and current.name not in seen:
-            outputs = current.outputs()
-            if outputs:
-                return outputs
-            seen.add(current.name)
-            current = self.nodedefs.get(current.get("inherit") or "")
-        return []
+        return next((outs for d in self.inherit_chain(nd) if (outs := d.outputs())), [])
 
     def _inherited_port(self, nd: NodeDef, name: str, getter) -> Input | Output | None:
-        seen: set[str] = set()
-        current: NodeDef | None = nd
-        while current is not None and current.name not in seen:
-            found = getter(current, name)
-            if found is not None:
-                return found
-            seen.add(current.name)
-            current = self.nodedefs.get(current.get("inherit") or "")
-        return None
+        return next((found for d in self.inherit_chain(nd) if (found := getter(d, name)) is not None), None)
 
     def nodedef_for_graph(self, graph: NodeGraph) -> NodeDef | None:
         """The nodedef a functional graph implements, whether it says ``nodedef=`` or an ``<implementation
@@ -257,12 +250,7 @@ class Library:
         return max(linked, key=self._inherit_depth, default=None)
 
     def _inherit_depth(self, nd: NodeDef) -> int:
-        depth, seen = 0, {nd.name}
-        while nd.get("inherit") and nd.get("inherit") in self.nodedefs and nd.get("inherit") not in seen:
-            nd = self.nodedefs[nd.get("inherit")]
-            seen.add(nd.name)
-            depth += 1
-        return depth
+        return sum(1 for _ in self.inherit_chain(nd)) - 1
 
 
 _memory_cache: dict[tuple, Library] = {}
