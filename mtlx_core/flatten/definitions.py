@@ -11,23 +11,23 @@ from __future__ import annotations
 
 from collections import deque
 
-from .errors import MtlxReferenceError
-from .flatten import (
-    _SCOPED,
+from ..errors import MtlxReferenceError
+from ..library import Library
+from ..model import Document, Element, Input, Node, NodeDef, NodeGraph, Port
+from ..resolve import Resolver
+from .common import (
     MAX_EXPANSION_DEPTH,
+    SCOPED,
     SEPARATOR,
-    _connection,
-    _copy,
-    _GraphFlattener,
-    _literal,
-    _place,
-    _set_connection,
-    _stand_in,
-    _unique,
+    connection_attrs,
+    copy_element,
+    literal_of,
+    place_literal,
+    set_connection,
+    stand_in,
+    unique_name,
 )
-from .library import Library
-from .model import Document, Element, Input, Node, NodeDef, NodeGraph, Port
-from .resolve import Resolver
+from .graphs import GraphFlattener
 
 
 def expand_definitions(doc: Document, library: Library | None) -> None:
@@ -89,13 +89,13 @@ class _Expander:
             src_doc = graph.document or Document()
             # Attached to a stand-in of its own document, so inherited attributes read as they did there.
             scratch = Document(src_doc.tag, src_doc.attrs)
-            self.flat[key] = _GraphFlattener(graph, self.resolver, src_doc.get("colorspace")).run(scratch)
+            self.flat[key] = GraphFlattener(graph, self.resolver, src_doc.get("colorspace")).run(scratch)
         return self.flat[key]
 
     def _expand(self, scope, node: Node, nodedef: NodeDef, graph: NodeGraph, used: set[str], aliases) -> list:
         flat = self._flat_impl(graph, nodedef)
         inner = [c for c in flat.children if isinstance(c, Node)]
-        names = {m.name: _unique(used, node.name + SEPARATOR + m.name) for m in inner}
+        names = {m.name: unique_name(used, node.name + SEPARATOR + m.name) for m in inner}
         created: list[Node] = []
         geoms: dict[str, str] = {}
 
@@ -104,10 +104,10 @@ class _Expander:
             return self._geom(found, scope, used, created, geoms) if found[0] == "geom" else found
 
         for m in inner:
-            copy = _copy(m)
+            copy = copy_element(m)
             copy.attrs["name"] = names[m.name]
             copy.parent = scope  # inserted for real when the scope's children are rebuilt
-            for attr in _SCOPED:
+            for attr in SCOPED:
                 old = graph.inherited(attr)
                 if attr not in copy.attrs and old is not None and old != scope.inherited(attr):
                     copy.set(attr, old)
@@ -119,7 +119,7 @@ class _Expander:
                 elif "nodename" in p.attrs:
                     p.set("nodename", names.get(p.nodename, p.nodename))
                 elif p.type == "filename" and "value" in p.attrs:
-                    _place(p, _literal(src), self.root_colorspace)
+                    place_literal(p, literal_of(src), self.root_colorspace)
             for p in drop:
                 copy.remove(p)
             created.append(copy)
@@ -140,28 +140,28 @@ class _Expander:
         """What an ``interfacename`` inside the implementation reads for this instance."""
         inp = node.input(name)
         if inp is not None:
-            conn = _connection(inp)
+            conn = connection_attrs(inp)
             if conn:
                 return ("conn", conn)
             if "value" in inp.attrs:
-                return ("value", _literal(inp))
+                return ("value", literal_of(inp))
         default = graph.input(name) or self.library.nodedef_input(nodedef, name)
         if default is None:
             return ("none",)
         if "value" not in default.attrs and default.get("defaultgeomprop"):
             return ("geom", default.get("defaultgeomprop"), default.type, f"{node.name}{SEPARATOR}{name}")
-        literal = _literal(default)  # its value, else its type's zero
+        literal = literal_of(default)  # its value, else its type's zero
         return ("value", literal) if literal is not None else ("none",)
 
     def _bind(self, port: Port, binding: tuple) -> bool:
         """Apply a binding to a port; False when nothing is bound (the port should go: its default applies)."""
         if binding[0] == "conn":
-            _set_connection(port, binding[1])
+            set_connection(port, binding[1])
         elif binding[0] == "value":
-            _set_connection(port, {}, replace_value=True)
-            _place(port, binding[1], self.root_colorspace)
+            set_connection(port, {}, replace_value=True)
+            place_literal(port, binding[1], self.root_colorspace)
         else:
-            _set_connection(port, {})
+            set_connection(port, {})
             return False
         return True
 
@@ -174,7 +174,7 @@ class _Expander:
             gdef = self.geomprops.get(prop)
             if gdef is None:
                 return ("none",)
-            node = Node(gdef.get("geomprop", prop), {"name": _unique(used, hint), "type": type_})
+            node = Node(gdef.get("geomprop", prop), {"name": unique_name(used, hint), "type": type_})
             for attr, kind in (("space", "string"), ("index", "integer")):
                 if gdef.get(attr):
                     node.add(Input("input", {"name": attr, "type": kind, "value": gdef.get(attr)}))
@@ -198,7 +198,7 @@ class _Expander:
                         binding[0] == "conn" and "interfacename" in binding[1])):
                     literal = binding[1] if binding[0] == "value" else None
                     iface = None if literal is not None else binding[1]["interfacename"]
-                    binding = ("conn", {"nodename": _stand_in(scope, used, port, "", literal, iface,
+                    binding = ("conn", {"nodename": stand_in(scope, used, port, "", literal, iface,
                                                               self.root_colorspace)})
                 if not self._bind(port, binding) and isinstance(port.parent, Node):
                     port.parent.remove(port)
