@@ -43,7 +43,7 @@ def _argv() -> list[str]:
 
 def main() -> int:
     load_package()
-    commands = importlib.import_module(f"{PACKAGE_NAME}.addon.commands")
+    commands = importlib.import_module(f"{PACKAGE_NAME}.addon.tools.commands")
     return commands.main(_argv())
 
 

@@ -135,11 +135,11 @@ def main() -> int:
 
     load_bridge()
     import bpy
-    from mtlx_bridge.addon import exporter
-    from mtlx_bridge.addon.exporter import export_materialx
-    from mtlx_bridge.addon.gather import gather
-    from mtlx_bridge.addon.importer import import_materialx
-    from mtlx_bridge.addon.map.reverse_export import expand_natives
+    from mtlx_bridge.addon.exp import pipeline as exporter
+    from mtlx_bridge.addon.exp.gather import gather
+    from mtlx_bridge.addon.exp.natives import expand_natives
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.library import load_library
 
     library = load_library()  # cached on disk and in memory, as for every export after the first

@@ -278,7 +278,7 @@ def exactness(nd, lib, memo: dict) -> tuple[bool, str]:
     if nd.name in memo:
         return memo[nd.name]
     memo[nd.name] = (False, "definition reaches itself")
-    from mtlx_bridge.addon.map.recipe import recipe_for
+    from mtlx_bridge.addon.table.recipe import recipe_for
 
     recipe = recipe_for(nd)
     if recipe is not None:
@@ -389,8 +389,8 @@ class Runner:
         self.images: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # case key -> (reference, ours)
 
     def _import(self, path: Path):
-        from mtlx_bridge.addon.importer import import_materialx
-        from mtlx_bridge.addon.options import ImportOptions
+        from mtlx_bridge.addon.context import ImportOptions
+        from mtlx_bridge.addon.imp.pipeline import import_materialx
 
         return import_materialx(str(path), ImportOptions(search_paths=self.search))
 

@@ -321,7 +321,7 @@ class Instrument:
 
         self.bpy = bpy
         load_bridge()
-        from mtlx_bridge.addon import render as recipe
+        from mtlx_bridge.addon.tools import render as recipe
 
         self.recipe = recipe
         self.osl = cycles_osl()
@@ -402,7 +402,7 @@ class Instrument:
 
     # -- materials --------------------------------------------------------------------------------------------
     def native_material(self, group, output_name: str):
-        from mtlx_bridge.addon.preview import group_output_material
+        from mtlx_bridge.addon.tools.preview import group_output_material
 
         return group_output_material(group, output_name)
 

@@ -127,7 +127,7 @@ def main() -> int:
     args = parser.parse_args()
 
     load_bridge()
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.library import load_library
 
     load_library()  # cached on disk and in memory; loading the standard library is not what we measure

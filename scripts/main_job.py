@@ -67,8 +67,8 @@ def main() -> int:
     print(f"wrote {flat_path}")
 
     import bpy
-    from mtlx_bridge.addon.importer import import_materialx
-    from mtlx_bridge.addon.preview import render_preview
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.addon.tools.preview import render_preview
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     report, built = import_materialx(args.sample)
@@ -84,7 +84,7 @@ def main() -> int:
     for suffix in (".exr", ".png"):
         print(f"wrote {render_preview(built, str(out / (stem + suffix)))}")
 
-    from mtlx_bridge.addon.exporter import export_materialx, imported_from
+    from mtlx_bridge.addon.exp.pipeline import export_materialx, imported_from
     from mtlx_bridge.mtlx_core.model import first_difference
 
     materials, groups = imported_from(report.source)

@@ -40,7 +40,7 @@ def clear_data() -> None:
 def import_text(text: str, name: str = "doc.mtlx", folder: str | None = None):
     """Write a document to a temporary file, import it, return (report, build result)."""
     bridge()
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     folder = folder or tempfile.mkdtemp(prefix="mtlx_test_")
     path = Path(folder) / name
@@ -67,6 +67,6 @@ def one_node_document(category: str, node_type: str, inputs: dict[str, tuple[str
 
 def render_output(result, graph_key: str, output: str, size: int = 8):
     """Render a group output through Emission with the exact-colour recipe; return the RenderResult."""
-    from mtlx_bridge.addon.preview import render_group_output
+    from mtlx_bridge.addon.tools.preview import render_group_output
 
     return render_group_output(result.groups[graph_key], output, size=size)

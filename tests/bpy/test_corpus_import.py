@@ -14,7 +14,7 @@ _results: dict[str, int] = {}
 @pytest.mark.parametrize("path", corpus_files(), ids=lambda p: str(p.relative_to(CORPUS)))
 def test_corpus_file_imports_or_fails_clearly(path):
     bridge()
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     reset_blender()
     report, result = import_materialx(str(path))

@@ -43,7 +43,7 @@ def _one_node(nd) -> str:
 
 
 def test_every_library_nodedef_maps_without_placeholder(capsys):
-    from mtlx_bridge.addon.map.plan import plan_document
+    from mtlx_bridge.addon.imp.plan import plan_document
     from mtlx_bridge.mtlx_core.read import read_string
 
     lib, nodedefs = _library_nodedefs()

@@ -87,14 +87,14 @@ def _nesting(group) -> list[str]:
 
 
 def _renders(group) -> dict[str, list[float]]:
-    from mtlx_bridge.addon.preview import render_group_output
+    from mtlx_bridge.addon.tools.preview import render_group_output
 
     return {name: render_group_output(group, name, size=4).pixels for name in ("color", "value")}
 
 
 def test_nested_groups_round_trip_through_materialx(tmp_path):
-    from mtlx_bridge.addon.exporter import export_materialx
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.read import read_file
 
     reset_blender()
@@ -129,7 +129,7 @@ def test_nested_groups_round_trip_through_materialx(tmp_path):
 
 
 def test_flatten_option_writes_no_nesting(tmp_path):
-    from mtlx_bridge.addon.exporter import ExportOptions, export_materialx
+    from mtlx_bridge.addon.exp.pipeline import ExportOptions, export_materialx
     from mtlx_bridge.mtlx_core.read import read_file
 
     reset_blender()
@@ -171,10 +171,10 @@ def test_headless_export_and_publish(tmp_path):
 
 
 def test_published_definition_instantiates_the_group(tmp_path):
-    from mtlx_bridge.addon.importer import import_materialx
-    from mtlx_bridge.addon.options import ImportOptions
-    from mtlx_bridge.addon.preview import render_group_output
-    from mtlx_bridge.addon.publish import publish
+    from mtlx_bridge.addon.context import ImportOptions
+    from mtlx_bridge.addon.exp.publish import publish
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.addon.tools.preview import render_group_output
     from mtlx_bridge.mtlx_core.library import Library, load_library
     from mtlx_bridge.mtlx_core.read import read_file
     from mtlx_bridge.mtlx_core.validate import validate_document

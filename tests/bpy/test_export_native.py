@@ -26,7 +26,7 @@ PRINCIPLED_TOLERANCE = 1e-4
 
 
 def export(path, materials=(), groups=(), **options):
-    from mtlx_bridge.addon.exporter import ExportOptions, export_materialx
+    from mtlx_bridge.addon.exp.pipeline import ExportOptions, export_materialx
 
     return export_materialx(path, materials, groups, ExportOptions(**options))
 
@@ -253,19 +253,19 @@ def nesting(tree) -> list[str]:
 
 
 def _pixels_plane(mat, size=8):
-    from mtlx_bridge.addon.render import render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
     return render(setup_recipe_scene(mat, size=size)).pixels
 
 
 def _pixels_sphere(mat):
-    from mtlx_bridge.addon.render import render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
     return render(setup_recipe_scene(mat, size=24, samples=8, shape="SPHERE")).pixels
 
 
 def _graph_pixels(group) -> dict[str, list[float]]:
-    from mtlx_bridge.addon.preview import render_group_output
+    from mtlx_bridge.addon.tools.preview import render_group_output
 
     outs = [i.name for i in group.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "OUTPUT"]
     return {name: render_group_output(group, name, size=4).pixels for name in outs}
@@ -301,7 +301,7 @@ def _validate(path: Path) -> None:
 # -- the round trip ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("surface", ["open_pbr", "standard"])
 def test_native_materials_round_trip(tmp_path, surface):
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.read import read_file
 
     reset_blender()
@@ -374,7 +374,7 @@ def _principled_only(values):
 def test_principled_values_come_back(tmp_path, surface):
     """Every Principled value written as a model input, read back through the model's own forward table
     (what the importer builds), is the same value: the worst error is float formatting (6 digits)."""
-    from mtlx_bridge.addon.map import surfaces as sf
+    from mtlx_bridge.addon.table import surfaces as sf
     from mtlx_bridge.mtlx_core.library import load_library
     from mtlx_bridge.mtlx_core.read import read_file
     from mtlx_bridge.mtlx_core.values import parse_value
@@ -387,7 +387,7 @@ def test_principled_values_come_back(tmp_path, surface):
     category = {"open_pbr": "open_pbr_surface", "standard": "standard_surface"}[surface]
     library = load_library()
     nd = library.nodedefs[f"ND_{category}_surfaceshader"]
-    from mtlx_bridge.addon.map.recipe import port_types
+    from mtlx_bridge.addon.table.recipe import port_types
 
     inputs = {}
     for name in port_types(nd)[0]:
@@ -484,7 +484,7 @@ def test_texture_paths_absolute_and_shared_folders(tmp_path):
 
 
 def test_finish_filenames_leaves_other_files_alone():
-    from mtlx_bridge.addon.map.reverse_export import finish_filenames
+    from mtlx_bridge.addon.exp.natives import finish_filenames
     from mtlx_bridge.mtlx_core.read import read_string
 
     text = ('<materialx version="1.39"><nodegraph name="g"><image name="a" type="color3"><input name="file" '
@@ -504,8 +504,8 @@ def test_reverse_node_alone_gives_one_record():
     mtlx_socket_inputs, converted ones written as their values."""
     import json
 
-    from mtlx_bridge.addon.gather import GNode, GSocket
-    from mtlx_bridge.addon.map.reverse import reverse_node
+    from mtlx_bridge.addon.exp.gather import GNode, GSocket
+    from mtlx_bridge.addon.table.reverse import reverse_node
     from mtlx_bridge.mtlx_core.library import load_library
 
     library = load_library()
@@ -590,7 +590,7 @@ def test_normal_map_bump_and_displacement(tmp_path):
 def test_geometry_rotation_transform_and_diffuse_round_trip(tmp_path):
     """Vector Rotate (around a centre, inverted, linked angle), Vector Transform, Geometry and Texture Coordinate
     outputs render the same after the round trip (exact-colour plane); a Diffuse BSDF material on the sphere."""
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     reset_blender()
     v = "NodeSocketVector"

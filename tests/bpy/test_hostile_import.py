@@ -273,7 +273,7 @@ def _line_of(message: str) -> int | None:
 def _render_still_works() -> None:
     """Blender is usable: a fresh emission material renders its exact colour."""
     import bpy
-    from mtlx_bridge.addon.render import emission_material, render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.render import emission_material, render, setup_recipe_scene
 
     mat, emission = emission_material("hostile probe")
     emission.inputs["Color"].default_value = (0.25, 0.5, 0.75, 1.0)
@@ -296,7 +296,7 @@ def _run_operator(path: Path) -> tuple[set[str] | None, str]:
 
 
 def _check(path: Path, outcome: str, line: int | None, text: str | None, capfd) -> None:
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     reset_blender()
     before = _snapshot()
@@ -382,7 +382,7 @@ def test_hostile_file(addon, path, outcome, line, needle, capfd):
 @pytest.mark.parametrize("path", sorted(INVALID.glob("*.mtlx")), ids=lambda p: p.name)
 def test_invalid_file(addon, path, capfd):
     """The validator's test documents: each is refused with located errors or imported, never a traceback."""
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     reset_blender()
     report, result = import_materialx(str(path))
@@ -397,7 +397,7 @@ def test_invalid_file(addon, path, capfd):
                                   "no_href.mtlx"])
 def test_bad_include(addon, name, capfd):
     """Include cycles, a broken or missing included file: refused, located in the file at fault."""
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     path = DATA / "include" / name
     report, result = import_materialx(str(path))
@@ -426,7 +426,7 @@ def test_generated(addon, generated_dir, name, text, outcome, line, needle, capf
 def test_long_names_stay_distinct(addon, generated_dir, capfd):
     """Blender cuts ID names at 255 and node names at 63 characters: two graphs sharing a 300-character prefix
     still become two groups, each with its own node."""
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     path = generated_dir / "long_names.mtlx"
     path.write_text(GENERATED["long_names"][0])
@@ -455,8 +455,8 @@ def test_deep_nesting_reads_and_validates_at_5000_levels():
 def test_deep_nesting_imports_and_renders(addon, generated_dir, capfd):
     """CI_DEPTH nested groups through the importer and the operator; the render is the evaluated value."""
     import bpy
-    from mtlx_bridge.addon.importer import import_materialx
-    from mtlx_bridge.addon.preview import render_group_output
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.addon.tools.preview import render_group_output
 
     path = generated_dir / f"deep{CI_DEPTH}.mtlx"
     path.write_text(deep_document(CI_DEPTH))
@@ -485,7 +485,7 @@ _BIG_SCRIPT = textwrap.dedent("""
     from tests.bpy.test_hostile_import import write_big_document
     bridge()
     import bpy
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.library import load_library
 
     path, megabytes = sys.argv[2], float(sys.argv[3])

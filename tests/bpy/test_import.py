@@ -18,7 +18,7 @@ SAMPLES = ROOT / "samples"
 def imported():
     """Import a sample into a fresh Blender; returns (report, result)."""
     bridge()
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     def run(name: str):
         reset_blender()
@@ -81,7 +81,7 @@ def test_taken_name_gets_suffixed(imported):
 
     reset_blender()
     bpy.data.node_groups.new("parentNG", "ShaderNodeTree")
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     _, result = import_materialx(str(SAMPLES / "nested_seed.mtlx"))
     assert result.groups["parentNG"].name.startswith("parentNG.")

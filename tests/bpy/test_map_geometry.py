@@ -126,9 +126,9 @@ def unsupported_inside(report) -> list[str]:
 
 def render(result, size: int = SIZE, setup=None):
     """Render G/out; ``setup(obj)`` may move the plane or add attributes to its mesh before rendering."""
-    from mtlx_bridge.addon.preview import group_output_material
-    from mtlx_bridge.addon.render import render as render_scene
-    from mtlx_bridge.addon.render import setup_recipe_scene
+    from mtlx_bridge.addon.tools.preview import group_output_material
+    from mtlx_bridge.addon.tools.render import render as render_scene
+    from mtlx_bridge.addon.tools.render import setup_recipe_scene
 
     scene = setup_recipe_scene(group_output_material(result.groups["G"], "out"), size=size)
     if setup is not None:

@@ -128,7 +128,7 @@ def _text(mtype: str, value) -> str:
 
 
 def _inputs(nd, case: int) -> dict[str, tuple[str, str]]:
-    from mtlx_bridge.addon.map.recipe import recipe_for
+    from mtlx_bridge.addon.table.recipe import recipe_for
 
     rng = random.Random(zlib.crc32(f"{nd.name}/{case}".encode()))
     recipe = recipe_for(nd)
@@ -179,7 +179,7 @@ def _render(result, size: int = 4):
 
 @pytest.mark.parametrize(("nodedef", "case"), CASES, ids=[f"{n}-{k}" for n, k in CASES])
 def test_nodedef_matches_evaluator(nodedef: str, case: int):
-    from mtlx_bridge.addon.map.recipe import recipe_for
+    from mtlx_bridge.addon.table.recipe import recipe_for
 
     lib = _library()
     nd = lib.nodedefs[nodedef]
@@ -354,7 +354,7 @@ def test_group_nodes(nodedef: str, how: str, contains: str):
 
 
 def test_matrix_nodedefs_are_unsupported():
-    from mtlx_bridge.addon.map.recipe import recipe_for, table
+    from mtlx_bridge.addon.table.recipe import recipe_for, table
 
     lib = _library()
     matrix = [nd for c, e in table().items() if e.family == "math" for nd in lib.nodedefs_for(c)
@@ -366,7 +366,7 @@ def test_matrix_nodedefs_are_unsupported():
 
 
 def test_lossy_and_approximate_recipes_say_why():
-    from mtlx_bridge.addon.map.recipe import recipe_for
+    from mtlx_bridge.addon.table.recipe import recipe_for
 
     lib = _library()
     for name in ("ND_add_color4", "ND_magnitude_vector4", "ND_mix_surfaceshader", "ND_multiply_bsdfF",
@@ -530,8 +530,8 @@ def test_normalmap(value, scale: str, frame):
 def test_space_transforms_on_a_moved_object(category: str, spaces: tuple[str, str]):
     import bpy
     from mathutils import Euler, Matrix, Vector
-    from mtlx_bridge.addon.preview import group_output_material
-    from mtlx_bridge.addon.render import render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.preview import group_output_material
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
     vec = Vector((0.3, -0.4, 1.2))
     text = one_node_document(category, "vector3", {"in": ("vector3", "0.3, -0.4, 1.2")})
@@ -576,7 +576,7 @@ def _material_doc(body: str, surface: str, displacement: str = "") -> str:
 @pytest.mark.parametrize(("mix", "weight"), [(0.3, 0.3), (1.0, 1.0), (1.5, 1.0), (-0.5, 0.0)])
 def test_mix_of_unlit_surfaces_renders_the_blend(mix: float, weight: float):
     """Within [0, 1] exact; outside, Blender clamps the weight (the recipe's documented caveat)."""
-    from mtlx_bridge.addon.render import render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
     body = ('  <surface_unlit name="a" type="surfaceshader">\n'
             '    <input name="emission_color" type="color3" value="1, 0, 0.5" />\n  </surface_unlit>\n'

@@ -34,13 +34,13 @@ def _library():
 
 
 def _sf():
-    from mtlx_bridge.addon.map import surfaces
+    from mtlx_bridge.addon.table import surfaces
 
     return surfaces
 
 
 def _shading_categories() -> set[str]:
-    from mtlx_bridge.addon.map.recipe import table
+    from mtlx_bridge.addon.table.recipe import table
 
     return {c for c, e in table().items() if e.family == "shading"}
 
@@ -79,7 +79,7 @@ def _render(material, shape: str = "PLANE", size: int = 4, samples: int = 4, wor
     """Render with the exact-colour recipe (PLANE) or the lit sphere; ``world`` > 0 adds a grey environment, so
     mirrors and glass have something to show."""
     import bpy
-    from mtlx_bridge.addon.render import render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
     scene = setup_recipe_scene(material, size=size, samples=samples, shape=shape)
     scene.world = None
@@ -348,7 +348,7 @@ def _evaluated(text: str):
 
 @pytest.mark.parametrize(("category", "case"), UTILITY_CASES, ids=[f"{c}-{k}" for c, k in UTILITY_CASES])
 def test_utility_node_is_exact(category, case):
-    from mtlx_bridge.addon.preview import render_group_output
+    from mtlx_bridge.addon.tools.preview import render_group_output
 
     lib = _library()
     (nd,) = lib.nodedefs_for(category)
@@ -571,7 +571,7 @@ def test_vector_displacement_is_tangent_space():
 
 
 def test_lights_are_unsupported_in_materials():
-    from mtlx_bridge.addon.map.recipe import recipe_for, table
+    from mtlx_bridge.addon.table.recipe import recipe_for, table
 
     for category in ("light", "point_light", "directional_light", "spot_light"):
         assert "objects" in table()[category].doc
@@ -724,7 +724,7 @@ def test_closure_parameter_conversions(category, inputs, target, want):
 
 
 def test_approximations_are_reported_at_info_level():
-    from mtlx_bridge.addon.map.plan import plan_document
+    from mtlx_bridge.addon.imp.plan import plan_document
     from mtlx_bridge.mtlx_core.errors import Severity
     from mtlx_bridge.mtlx_core.read import read_string
 

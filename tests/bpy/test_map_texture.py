@@ -240,7 +240,7 @@ def test_image_colorspaces_match_materialx_conversions(colorspace, blender, conv
 
 def test_colorspace_table_names_exist_in_blender():
     import bpy
-    from mtlx_bridge.addon.map import colorspaces as cs
+    from mtlx_bridge.addon.table import colorspaces as cs
 
     available = [e.identifier for e in
                  bpy.types.ColorManagedInputColorspaceSettings.bl_rna.properties["name"].enum_items]
@@ -277,7 +277,7 @@ def test_one_file_two_colorspaces_two_datablocks():
     report, result = imported((ROOT / "samples" / "nested_inherited_image.mtlx").read_text())
     # import_text writes the document elsewhere: the relative file is then missing, which must only warn.
     assert any("not found" in w for w in report.warnings)
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     bpy.data.batch_remove(list(bpy.data.images))
     report, result = import_materialx(str(ROOT / "samples" / "nested_inherited_image.mtlx"))
@@ -287,7 +287,7 @@ def test_one_file_two_colorspaces_two_datablocks():
     assert plain.image != raw.image
     assert (plain.image.colorspace_settings.name, raw.image.colorspace_settings.name) == ("sRGB", "Non-Color")
     assert plain.image.filepath == raw.image.filepath == str(CHECKER)
-    from mtlx_bridge.addon.preview import render_group_output
+    from mtlx_bridge.addon.tools.preview import render_group_output
 
     for key, decode in (("textureNG/plainNG", True), ("textureNG/rawNG", False)):
         r = render_group_output(result.groups[key], "color", size=4)
@@ -618,7 +618,7 @@ def test_corpus_images_load_or_warn(path):
     """Every image a corpus document reads is a datablock with an absolute path: loaded when the file is there,
     a path with a 'not found' warning when it isn't. Nothing fails because of a missing file."""
     import bpy
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     try:
         report, result = import_materialx(str(path))

@@ -26,8 +26,8 @@ def _id(path):
 
 @pytest.mark.parametrize("path", SOURCES, ids=_id)
 def test_import_then_export_gives_the_document_back(path, tmp_path):
-    from mtlx_bridge.addon.exporter import export_materialx, imported_from
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.exp.pipeline import export_materialx, imported_from
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.model import first_difference
     from mtlx_bridge.mtlx_core.read import read_file
 

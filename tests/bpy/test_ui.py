@@ -18,7 +18,8 @@ SAMPLES = ROOT / "samples"
 
 def own_classes() -> list:
     bridge()
-    from mtlx_bridge.addon import operators, preferences, ui
+    from mtlx_bridge.addon.blender import operators_import as operators
+    from mtlx_bridge.addon.blender import preferences, ui
 
     return [*preferences.classes, *operators.classes, *ui.classes]
 
@@ -75,7 +76,7 @@ def fresh(addon):
 def prefs(addon):
     """Preferences as Blender holds them for an enabled add-on (an entry in preferences.addons)."""
     import bpy
-    from mtlx_bridge.addon.preferences import ROOT_PACKAGE, preferences
+    from mtlx_bridge.addon.blender.preferences import ROOT_PACKAGE, preferences
 
     entry = bpy.context.preferences.addons.new()
     entry.module = ROOT_PACKAGE
@@ -112,7 +113,7 @@ def _mesh_object(name: str = "Cube"):
 # -- registration ----------------------------------------------------------------------------------------------
 def test_registration_adds_classes_and_menu_entries(addon):
     import bpy
-    from mtlx_bridge.addon import operators
+    from mtlx_bridge.addon.blender import operators_import as operators
 
     assert len(own_classes()) == 7
     for cls in own_classes():
@@ -126,7 +127,7 @@ def test_register_unregister_register_again(addon):
 
     addon.unregister()
     assert not any(cls.is_registered for cls in own_classes())
-    from mtlx_bridge.addon import operators
+    from mtlx_bridge.addon.blender import operators_import as operators
 
     assert operators.menu_import not in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()
     addon.register()
@@ -138,11 +139,11 @@ def test_export_operators_register_only_with_their_module(addon):
 
     import bpy
 
-    present = importlib.util.find_spec("mtlx_bridge.addon.operators_export") is not None
+    present = importlib.util.find_spec("mtlx_bridge.addon.blender.operators_export") is not None
     assert hasattr(bpy.types, "EXPORT_SCENE_OT_materialx") is present
     assert hasattr(bpy.types, "NODE_OT_materialx_publish_definition") is present
     if present:
-        from mtlx_bridge.addon import operators_export
+        from mtlx_bridge.addon.blender import operators_export
 
         assert operators_export.menu_export in bpy.types.TOPBAR_MT_file_export._dyn_ui_initialize()
 
@@ -233,7 +234,7 @@ def test_invoke_with_a_file_runs_the_drop_path(fresh):
 
 def test_tree_reference_round_trips(fresh):
     import bpy
-    from mtlx_bridge.addon.operators import resolve_tree, tree_reference
+    from mtlx_bridge.addon.blender.operators_import import resolve_tree, tree_reference
 
     mat = bpy.data.materials.new("M")
     if mat.node_tree is None:  # 5.0 gives new materials a tree; use_nodes is deprecated
@@ -275,7 +276,7 @@ def _plane(name: str):
 @pytest.mark.parametrize(("mouse", "expected"), [((50, 50), "Plane"), ((2, 2), "Other")])
 def test_drop_in_viewport_aims_at_the_object_under_the_cursor(fresh, mouse, expected):
     import bpy
-    from mtlx_bridge.addon.operators import IMPORT_SCENE_OT_materialx
+    from mtlx_bridge.addon.blender.operators_import import IMPORT_SCENE_OT_materialx
 
     _plane("Plane")
     other = _mesh_object("Other")  # active, and nowhere near the ray: the fallback when the drop hits nothing
@@ -291,7 +292,7 @@ def test_drop_in_viewport_aims_at_the_object_under_the_cursor(fresh, mouse, expe
 
 def test_drop_in_shader_editor_aims_at_the_edited_tree(fresh):
     import bpy
-    from mtlx_bridge.addon.operators import IMPORT_SCENE_OT_materialx
+    from mtlx_bridge.addon.blender.operators_import import IMPORT_SCENE_OT_materialx
 
     mat = bpy.data.materials.new("Target")
     if mat.node_tree is None:
@@ -307,7 +308,7 @@ def test_drop_in_shader_editor_aims_at_the_edited_tree(fresh):
 # -- the report line and the import log ------------------------------------------------------------------------
 def test_warnings_go_to_a_text_named_after_the_file(fresh, tmp_path):
     import bpy
-    from mtlx_bridge.addon.operators import LOG_PROP, log_warnings
+    from mtlx_bridge.addon.blender.operators_import import LOG_PROP, log_warnings
 
     path = _write(tmp_path, "odd.mtlx", WARNING_DOC)
     assert bpy.ops.import_scene.materialx(filepath=path) == {"FINISHED"}
@@ -331,8 +332,8 @@ def test_clean_import_writes_no_log(fresh):
 
 def test_summary_is_one_line():
     bridge()
-    from mtlx_bridge.addon.operators import FileOutcome, RunSummary
-    from mtlx_bridge.addon.options import ImportReport
+    from mtlx_bridge.addon.blender.operators_import import FileOutcome, RunSummary
+    from mtlx_bridge.addon.context import ImportReport
 
     report = ImportReport(file="/x/a.mtlx", materials=["M"], node_groups=["G", "G/c"], nodes=7, max_depth=2,
                           warnings=["w1", "w2", "w3"], unsupported=[{"category": "foo"}])
@@ -349,8 +350,9 @@ def test_summary_is_one_line():
 # -- progress --------------------------------------------------------------------------------------------------
 def test_progress_is_passed_to_an_importer_that_takes_it(fresh, monkeypatch):
     import bpy
-    from mtlx_bridge.addon import importer, operators
-    from mtlx_bridge.addon.options import ImportReport
+    from mtlx_bridge.addon.blender import operators_import as operators
+    from mtlx_bridge.addon.context import ImportReport
+    from mtlx_bridge.addon.imp import pipeline as importer
 
     seen = []
 
@@ -369,8 +371,9 @@ def test_progress_is_passed_to_an_importer_that_takes_it(fresh, monkeypatch):
 
 def test_progress_brackets_an_importer_without_a_callback(fresh, monkeypatch):
     import bpy
-    from mtlx_bridge.addon import importer, operators
-    from mtlx_bridge.addon.options import ImportReport
+    from mtlx_bridge.addon.blender import operators_import as operators
+    from mtlx_bridge.addon.context import ImportReport
+    from mtlx_bridge.addon.imp import pipeline as importer
 
     monkeypatch.setattr(importer, "import_materialx", lambda path, options=None: (ImportReport(file=path), None))
     with operators.Progress(bpy.context, files=1) as progress:
@@ -381,8 +384,8 @@ def test_progress_brackets_an_importer_without_a_callback(fresh, monkeypatch):
 # -- preferences -> options ------------------------------------------------------------------------------------
 def test_preferences_build_the_import_options(fresh, prefs, tmp_path):
     import bpy
-    from mtlx_bridge.addon.options import ImportOptions
-    from mtlx_bridge.addon.preferences import import_options_from
+    from mtlx_bridge.addon.blender.preferences import import_options_from
+    from mtlx_bridge.addon.context import ImportOptions
 
     lib, tex = tmp_path / "lib", tmp_path / "tex"
     for folder in (str(lib), "", str(lib) + "/"):
@@ -395,8 +398,8 @@ def test_preferences_build_the_import_options(fresh, prefs, tmp_path):
 
 def test_import_options_without_preferences(fresh):
     import bpy
-    from mtlx_bridge.addon.options import ImportOptions
-    from mtlx_bridge.addon.preferences import import_options_from, preferences
+    from mtlx_bridge.addon.blender.preferences import import_options_from, preferences
+    from mtlx_bridge.addon.context import ImportOptions
 
     assert preferences(bpy.context) is None
     assert import_options_from(SimpleNamespace(strict=False), bpy.context) == ImportOptions()
@@ -422,7 +425,7 @@ def test_library_folder_from_preferences_reaches_the_import(fresh, prefs, tmp_pa
 
 def test_preferences_build_the_export_options(fresh, prefs, tmp_path):
     import bpy
-    from mtlx_bridge.addon.preferences import export_defaults, export_options_from
+    from mtlx_bridge.addon.blender.preferences import export_defaults, export_options_from
 
     @dataclasses.dataclass(frozen=True)
     class Options:  # the shape of exporter.ExportOptions
@@ -505,7 +508,7 @@ def test_panel_poll(addon):
 
 def test_panel_describes_the_selected_group(fresh, tmp_path):
     import bpy
-    from mtlx_bridge.addon.ui import panel_target
+    from mtlx_bridge.addon.blender.ui import panel_target
 
     bpy.ops.import_scene.materialx(filepath=_write(tmp_path, "odd.mtlx", WARNING_DOC))
     bpy.ops.import_scene.materialx(filepath=str(SAMPLES / "nested_seed.mtlx"))
@@ -530,7 +533,7 @@ def test_panel_describes_the_selected_group(fresh, tmp_path):
 
 def test_panel_describes_a_material(fresh):
     import bpy
-    from mtlx_bridge.addon.ui import panel_target
+    from mtlx_bridge.addon.blender.ui import panel_target
 
     bpy.ops.import_scene.materialx(filepath=str(SAMPLES / "nested_material.mtlx"))
     mat = bpy.data.materials["M_nested"]
@@ -544,7 +547,7 @@ def test_panel_describes_a_material(fresh):
 
 def test_panel_buttons_follow_the_export_operators(fresh, monkeypatch):
     import bpy
-    from mtlx_bridge.addon import ui
+    from mtlx_bridge.addon.blender import ui
 
     bpy.ops.import_scene.materialx(filepath=str(SAMPLES / "nested_seed.mtlx"))
     group = bpy.data.node_groups["parentNG"]
@@ -563,7 +566,7 @@ def test_panel_buttons_follow_the_export_operators(fresh, monkeypatch):
 
 def test_operator_available_tracks_registration(addon):
     import bpy
-    from mtlx_bridge.addon.ui import operator_available
+    from mtlx_bridge.addon.blender.ui import operator_available
 
     assert operator_available("import_scene.materialx")
     assert not operator_available("import_scene.no_such_thing")
@@ -620,7 +623,7 @@ class _Exploding(dict):
 @pytest.mark.parametrize("exc", [RuntimeError("boom in the middle of the build"), KeyboardInterrupt()])
 def test_build_failing_half_way_is_rolled_back(fresh, monkeypatch, exc):
     import bpy
-    from mtlx_bridge.addon import importer
+    from mtlx_bridge.addon.imp import pipeline as importer
 
     real = importer.plan_document
 
@@ -638,7 +641,7 @@ def test_build_failing_half_way_is_rolled_back(fresh, monkeypatch, exc):
 
 def test_bug_after_the_import_still_leaves_an_undoable_import(fresh, monkeypatch):
     import bpy
-    from mtlx_bridge.addon import operators
+    from mtlx_bridge.addon.blender import operators_import as operators
 
     def broken_log(report):
         raise ValueError("log bug")

@@ -32,7 +32,7 @@ def hook():
         sys.path.append(site)  # appended: the venv's own MaterialX package keeps precedence
     pytest.importorskip("pxr.Usd")
     bridge()
-    from mtlx_bridge.addon import usd_hook
+    from mtlx_bridge.addon.blender import usd_hook
 
     assert usd_hook.register() is True
     yield usd_hook
@@ -164,7 +164,7 @@ def test_without_the_hook_the_material_is_empty(hook):
 
 
 def _render(material):
-    from mtlx_bridge.addon.render import render, setup_recipe_scene
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
     return render(setup_recipe_scene(material, size=16, samples=4, shape="SPHERE"))
 
@@ -172,7 +172,7 @@ def _render(material):
 def test_usd_import_renders_like_a_direct_import(hook):
     import bpy
     import numpy as np
-    from mtlx_bridge.addon.importer import import_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
 
     reset_blender()
     _usd_import("nested_material.usda")
@@ -305,7 +305,7 @@ def test_register_is_refused_without_pxr_instead_of_aborting_blender():
         from tests.bpy.harness import bridge
         bridge()
         import bpy
-        from mtlx_bridge.addon import usd_hook
+        from mtlx_bridge.addon.blender import usd_hook
         assert usd_hook.pxr_available() is False
         assert usd_hook.register() is False
         bpy.ops.wm.read_factory_settings(use_empty=True)

@@ -25,9 +25,9 @@ from typing import Any
 
 import bpy
 
-from ..map.colorspaces import image_colorspace
-from ..map.families.geometry import BLENDER_SPACE
-from ..map.hooks import hook
+from ..table.colorspaces import image_colorspace
+from ..table.families.geometry import BLENDER_SPACE
+from ..table.hooks import hook
 
 
 # -- shared helpers ---------------------------------------------------------------------------------------------

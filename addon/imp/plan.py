@@ -22,8 +22,8 @@ from ...mtlx_core.model import Comment, Document, Element, Input, Node, NodeDef,
 from ...mtlx_core.resolve import Resolver, resolved_filename
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
 from ...mtlx_core.write import to_string
-from .recipe import Recipe, port_types, recipe_for
-from .types import is_property_only, socket_type
+from ..table.recipe import Recipe, port_types, recipe_for
+from ..table.types import is_property_only, socket_type
 
 GROUP_INPUT = "__group_input__"
 GROUP_OUTPUT = "__group_output__"

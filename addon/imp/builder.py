@@ -13,12 +13,12 @@ from typing import Any
 
 import bpy
 
-from ..map import hooks
-from ..map.plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, TreePlan
-from ..map.recipe import Recipe
-from ..map.types import socket_type, to_socket_value
+from ..table import hooks
+from ..table.recipe import Recipe
+from ..table.types import socket_type, to_socket_value
 from . import hooks as _bpy_hooks  # noqa: F401  (registers the builder's hooks)
 from .layout import layout_tree
+from .plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, TreePlan
 
 _SKIP_IDENTIFIERS = frozenset({"__extend__"})
 

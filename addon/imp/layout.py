@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..map.plan import GROUP_INPUT, GROUP_OUTPUT, TreePlan
+from .plan import GROUP_INPUT, GROUP_OUTPUT, TreePlan
 
 COLUMN_WIDTH = 260.0
 ROW_HEIGHT = 220.0

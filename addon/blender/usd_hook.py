@@ -231,10 +231,10 @@ def _import_source(stage_key: str, source: MaterialXSource) -> _Imported:
     found = _IMPORTS.get(key)
     if found is not None:
         return found
-    from .importer import import_materialx
+    from ..imp.pipeline import import_materialx
 
     if not os.path.isfile(source.path):
-        from .options import ImportReport
+        from ..context import ImportReport
 
         report = ImportReport(file=source.path, errors=[f"{source.path}: error: MaterialX document not found"])
         found = _Imported(report, None)

@@ -12,7 +12,7 @@ from typing import Any
 
 import bpy
 
-from .operators import LOG_PROP, log_warnings
+from .operators_import import LOG_PROP, log_warnings
 
 IMPORT_OPERATOR = "import_scene.materialx"
 EXPORT_OPERATOR = "export_scene.materialx"

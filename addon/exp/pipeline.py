@@ -13,13 +13,13 @@ from pathlib import Path
 
 import bpy
 
-from ..mtlx_core.errors import MtlxError
-from ..mtlx_core.library import load_library
-from ..mtlx_core.model import Document, Element, Node, Output
-from ..mtlx_core.read import read_string
-from ..mtlx_core.write import write_file
+from ...mtlx_core.errors import MtlxError
+from ...mtlx_core.library import load_library
+from ...mtlx_core.model import Document, Element, Node, Output
+from ...mtlx_core.read import read_string
+from ...mtlx_core.write import write_file
 from .gather import GTree, gather
-from .map.unmap import GROUP_OUT, Unmapper, mtlx_name
+from .unmap import GROUP_OUT, Unmapper, mtlx_name
 
 SOURCE_KEY = "mtlx_source"  # custom property on imported datablocks: the text datablock holding the source
 
@@ -107,8 +107,8 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     report = ExportReport(file=str(path))
     library = load_library(options.search_paths)
     trees = gather(materials, node_groups)
-    from .map.reverse import reverse_node  # the table read backwards, for nodes that never were MaterialX
-    from .map.reverse_export import expand_natives, finish_filenames
+    from ..table.reverse import reverse_node  # the table read backwards, for nodes that never were MaterialX
+    from .natives import expand_natives, finish_filenames
 
     natives = expand_natives(trees, library, options.surface)  # native nodes -> the MaterialX nodes they are
     unmapper = Unmapper(trees, library, reverse=lambda n: reverse_node(n, library, options.surface))
@@ -135,7 +135,7 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     report.unsupported = unmapper.report.unsupported
     report.warnings += natives.warnings + [str(i) for i in unmapper.report.issues]
     if options.flatten:
-        from ..mtlx_core.flatten import flatten_document
+        from ...mtlx_core.flatten import flatten_document
 
         doc = flatten_document(doc, library)
     finish_filenames(doc, str(path), options.texture_paths, natives.files)

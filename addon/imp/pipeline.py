@@ -6,12 +6,12 @@ import contextlib
 from collections.abc import Callable, Iterator
 
 # The core is imported relatively, as Blender's extension rules require.
-from ..mtlx_core.errors import MtlxError, Severity
-from ..mtlx_core.library import load_library
-from ..mtlx_core.read import read_file
-from ..mtlx_core.validate import validate_document
-from .map.plan import DOCUMENT_KEY, plan_document
-from .options import ImportOptions, ImportReport
+from ...mtlx_core.errors import MtlxError, Severity
+from ...mtlx_core.library import load_library
+from ...mtlx_core.read import read_file
+from ...mtlx_core.validate import validate_document
+from ..context import ImportOptions, ImportReport
+from .plan import DOCUMENT_KEY, plan_document
 
 
 def import_materialx(path: str, options: ImportOptions | None = None,
@@ -43,14 +43,14 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.unsupported = plan.unsupported
     if report.errors:
         return report, None
-    from .builder.trees import build_plan
+    from .builder import build_plan
 
     progress(0.3, "building")
     with _rollback_on_failure():
         result = build_plan(plan, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
     report.warnings += result.warnings
     top_level = [g for k, g in result.groups.items() if "/" not in k or k == DOCUMENT_KEY]
-    from .exporter import record_source
+    from ..exp.pipeline import record_source
 
     report.source = record_source(_source_text(path, doc), path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
@@ -82,7 +82,7 @@ def _source_text(path: str, doc) -> str:
     was read), else our lossless rewrite of it."""
     from pathlib import Path
 
-    from ..mtlx_core.write import to_string
+    from ...mtlx_core.write import to_string
 
     try:
         return Path(path).read_bytes().decode("utf-8")

@@ -14,7 +14,7 @@ from typing import Any
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, IntProperty, StringProperty
 
-from .options import ImportOptions
+from ..context import ImportOptions
 
 ROOT_PACKAGE = __package__.rpartition(".")[0]  # this module lives in <root>.addon
 # ExportOptions.surface values, spelled as the export operator spells them.

@@ -26,11 +26,11 @@ from ...mtlx_core.library import Library
 from ...mtlx_core.model import Comment, Element, make_element
 from ...mtlx_core.read import read_string
 from ...mtlx_core.values import CLOSURE_TYPES, format_value, values_equal
-from ..gather import GNode, GSocket, GTree
-from .plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
-from .plan import LOCATION_SCALE
-from .recipe import port_types, recipe_for
-from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
+from ..imp.plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
+from ..imp.plan import LOCATION_SCALE
+from ..table.recipe import port_types, recipe_for
+from ..table.types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
+from .gather import GNode, GSocket, GTree
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
 _CONNECTION = ("nodename", "nodegraph", "output", "interfacename", "value")

@@ -47,7 +47,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..gather import GNode
+from ..exp.gather import GNode
 from .colorspaces import MATERIALX_TO_BLENDER, NON_COLOR
 
 # Blender 5.0's colour -> float weights (RGB to BW, and colour links into float sockets), measured in Cycles

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .options import ImportOptions
+from ..context import ImportOptions
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     handler = {"import": _import, "export": _export, "roundtrip": _roundtrip, "publish": _publish}[args.command]
-    from ..mtlx_core.errors import MtlxError
+    from ...mtlx_core.errors import MtlxError
 
     try:
         return handler(args)
@@ -68,7 +68,7 @@ def main(argv: Sequence[str]) -> int:
 def _import(args: argparse.Namespace) -> int:
     import bpy
 
-    from .importer import import_materialx
+    from ..imp.pipeline import import_materialx
 
     if not Path(args.file).is_file():
         print(f"{args.file}: error: no such file", file=sys.stderr)
@@ -130,7 +130,7 @@ def root_groups() -> list:
 def _export(args: argparse.Namespace) -> int:
     import bpy
 
-    from .exporter import ExportOptions, export_materialx
+    from ..exp.pipeline import ExportOptions, export_materialx
 
     if not _open_blend(args.blend):
         return EXIT_USAGE
@@ -154,7 +154,7 @@ def _export(args: argparse.Namespace) -> int:
 def _publish(args: argparse.Namespace) -> int:
     import bpy
 
-    from .publish import publish
+    from ..exp.publish import publish
 
     if not _open_blend(args.blend):
         return EXIT_USAGE

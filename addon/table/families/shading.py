@@ -322,7 +322,7 @@ def _unlit(b: RecipeBuilder) -> SocketRef:
 def _shading_hook(node: Any, plan_node: Any, warnings: list[str]) -> None:
     """Per instance: wire a scatter_mode variant of the shared group; swapping the group rebuilds the node's
     sockets, so its values and the nodedef defaults are written again."""
-    from ...builder.trees import set_socket_value
+    from ...imp.builder import set_socket_value
 
     mode = plan_node.props.get("mtlx_strings", {}).get("scatter_mode", {}).get("value", "R")
     if mode not in ("R", "T", "RT"):
@@ -345,7 +345,7 @@ def _use_variant(node: Any, mode: str) -> None:
             target = next(s for s in weight.inputs if s.identifier == "Shader_001")
             variant.links.new(branch.outputs[0], target)
 
-    from ...builder.hooks import _variant
+    from ...imp.hooks import _variant
 
     _variant(node, f"scatter_{mode}", rewire)
 

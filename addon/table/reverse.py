@@ -25,7 +25,7 @@ from typing import Any
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Input, Node, NodeDef
 from ...mtlx_core.values import CLOSURE_TYPES, format_value, parse_value, values_equal
-from ..gather import GNode
+from ..exp.gather import GNode
 from . import surfaces as sf
 from .recipe import Recipe, port_types, recipe_for
 from .reverse_nodes import NO_EQUIVALENT, SPECIAL, Expansion, Feed, Part, linked, part, sock, triple, val, value_of

@@ -58,7 +58,7 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
         return ExportHelper.invoke(self, context, event)
 
     def execute(self, context):
-        from .exporter import ExportOptions, export_materialx
+        from ..exp.pipeline import ExportOptions, export_materialx
 
         materials, groups = [], []
         if self.selection == "ACTIVE_MATERIAL":
@@ -106,7 +106,7 @@ class NODE_OT_materialx_publish_definition(bpy.types.Operator, ExportHelper):  #
     node_group: StringProperty(name="Node Group", default="")  # type: ignore[valid-type]
 
     def execute(self, context):
-        from .publish import publish
+        from ..exp.publish import publish
 
         group = bpy.data.node_groups.get(self.node_group) if self.node_group else _active_group(context)
         if group is None:

@@ -25,7 +25,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, FloatVectorProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from .options import ImportOptions, ImportReport
+from ..context import ImportOptions, ImportReport
 from .preferences import import_options_from
 
 LOG_PROP = "materialx_import_log"  # custom property on imported datablocks: name of their import log text
@@ -71,7 +71,7 @@ class Progress:
 
 def run_importer(path: str, options: ImportOptions, progress: ProgressFn) -> tuple[ImportReport, Any]:
     """``import_materialx``, passing `progress` on when the importer accepts it (see the module docstring)."""
-    from .importer import import_materialx
+    from ..imp.pipeline import import_materialx
 
     if "progress" in inspect.signature(import_materialx).parameters:
         return import_materialx(path, options, progress=progress)

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import bpy
 
-from ..mtlx_core.model import first_difference
-from ..mtlx_core.read import read_file
-from .exporter import export_materialx, imported_from
-from .importer import import_materialx
+from ...mtlx_core.model import first_difference
+from ...mtlx_core.read import read_file
+from ..exp.pipeline import export_materialx, imported_from
+from ..imp.pipeline import import_materialx
 from .preview import render_group_output
 from .render import render, setup_recipe_scene
 

@@ -13,12 +13,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from ..mtlx_core.library import load_library
-from ..mtlx_core.model import Document, Input, Output, make_element
-from ..mtlx_core.write import write_file
+from ...mtlx_core.library import load_library
+from ...mtlx_core.model import Document, Input, Output, make_element
+from ...mtlx_core.write import write_file
+from ..table.reverse import reverse_node
 from .gather import gather
-from .map.reverse import reverse_node
-from .map.unmap import Unmapper
+from .unmap import Unmapper
 
 _NAME_RE = re.compile(r"[^A-Za-z0-9_]")
 

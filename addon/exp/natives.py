@@ -22,11 +22,11 @@ from typing import Any
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Document, Element, Input, NodeGraph
 from ...mtlx_core.values import CLOSURE_TYPES
-from ..gather import GNode, GSocket, GTree
-from .recipe import port_types
-from .reverse import expansion, record
-from .reverse_nodes import BLENDER_LUMA, NO_EQUIVALENT, Part, sock, val
-from .types import MTLX_TYPE_OF_SOCKET
+from ..table.recipe import port_types
+from ..table.reverse import expansion, record
+from ..table.reverse_nodes import BLENDER_LUMA, NO_EQUIVALENT, Part, sock, val
+from ..table.types import MTLX_TYPE_OF_SOCKET
+from .gather import GNode, GSocket, GTree
 from .unmap import Unmapper, mtlx_name
 
 _IGNORED = frozenset({"NodeGroupInput", "NodeGroupOutput", "NodeReroute", "NodeFrame", "ShaderNodeGroup"})

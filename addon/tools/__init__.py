@@ -1,0 +1,1 @@
+"""tools: headless commands (``addon/cli.py``), the round trip, previews and the exact-colour render recipe."""
