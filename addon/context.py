@@ -1,8 +1,38 @@
-"""Typed options for import and export, built from an operator or the command line (never a loose dict)."""
+"""One context object per import and per export: options, folders, issues and progress for every step.
+
+The operator or the command line builds typed options (never a loose dict); the pipeline makes the context
+from them and hands it to the plan, the builder and every build hook, like glTF-Blender-IO's ``gltf`` object.
+Nothing reads options from module-level state or walks stack frames to find the document being imported.
+
+This module imports neither bpy nor the core, so the operators can use it while they register.
+"""
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
+
+DOCUMENT_KEY = "__document__"  # plan key of the group holding a document's loose top-level nodes and outputs
+DEFINITION_PREFIX = "mx/"  # plan keys (and group names) of shared recipe, definition and placeholder groups
+
+Progress = Callable[[float, str], None]
+
+
+def _no_progress(fraction: float, message: str) -> None:
+    """The progress callback when nobody listens."""
+
+
+def is_top_level(key: str) -> bool:
+    """Whether a plan key names a top-level group: a top-level nodegraph (its name path has no '/') or the
+    document group. Recipe and definition groups (``mx/...``) and nested graphs (``parent/child``) are not."""
+    return key == DOCUMENT_KEY or "/" not in key
+
+
+def is_shared_group(name: str) -> bool:
+    """Whether a node group is one of the importer's shared recipe, definition or placeholder groups."""
+    return name.startswith(DEFINITION_PREFIX)
 
 
 @dataclass(frozen=True)
@@ -33,3 +63,74 @@ class ImportReport:
             "warnings": self.warnings,
             "errors": self.errors,
         }
+
+
+@dataclass
+class ImportContext:
+    """Everything one import's steps share. ``warnings`` collects what the build says (text, each naming the
+    element); the core's structured issues stay in the plan until the pipeline reports them."""
+
+    path: str
+    options: ImportOptions = field(default_factory=ImportOptions)
+    progress: Progress = _no_progress
+    warnings: list[str] = field(default_factory=list)
+    # Per-import caches that need bpy (filled lazily by the build hooks), e.g. Blender's colour space names.
+    cache: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def document_folder(self) -> str:
+        return os.path.dirname(os.path.abspath(self.path)) if self.path else os.getcwd()
+
+    @property
+    def library_folders(self) -> tuple[str, ...]:
+        return self.options.search_paths
+
+    @property
+    def texture_folders(self) -> tuple[str, ...]:
+        """Where a relative texture name is looked for after its document's own folder, in order."""
+        return self.options.texture_paths
+
+    def warn(self, message: str) -> None:
+        self.warnings.append(message)
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    surface: str = "open_pbr"  # Principled BSDF exports as open_pbr_surface, or standard_surface
+    flatten: bool = False  # pass the result through the core flattener, for tools that can't read nesting
+    search_paths: tuple[str, ...] = ()
+    texture_paths: str = "relative"  # "relative" to the exported file, or "absolute"
+    backup: bool = False
+
+
+@dataclass
+class ExportReport:
+    file: str
+    nodegraphs: list[str] = field(default_factory=list)
+    materials: list[str] = field(default_factory=list)
+    unsupported: list[dict[str, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"file": self.file, "nodegraphs": self.nodegraphs, "materials": self.materials,
+                "unsupported": self.unsupported, "warnings": self.warnings, "errors": self.errors}
+
+
+@dataclass
+class ExportContext:
+    """Everything one export's passes share (the export pipeline and publish alike): the options, the library
+    the table is read against, the report, and the reverse table's per-export cache."""
+
+    path: str
+    options: ExportOptions = field(default_factory=ExportOptions)
+    library: Any = None  # mtlx_core.library.Library, loaded by the pipeline (typed loosely: no core import here)
+    report: ExportReport | None = None
+    cache: dict[Any, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.report is None:
+            self.report = ExportReport(file=str(self.path))
+
+    def warn(self, message: str) -> None:
+        self.report.warnings.append(message)

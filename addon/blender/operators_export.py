@@ -58,7 +58,8 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
         return ExportHelper.invoke(self, context, event)
 
     def execute(self, context):
-        from ..exp.pipeline import ExportOptions, export_materialx
+        from ..context import ExportOptions
+        from ..exp.pipeline import export_materialx
 
         materials, groups = [], []
         if self.selection == "ACTIVE_MATERIAL":

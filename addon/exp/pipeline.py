@@ -8,7 +8,6 @@ Blender does hold is replaced by its export. Anything else starts a new Material
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
@@ -18,33 +17,11 @@ from ...mtlx_core.library import load_library
 from ...mtlx_core.model import Document, Element, Node, Output
 from ...mtlx_core.read import read_string
 from ...mtlx_core.write import write_file
+from ..context import ExportOptions, ExportReport
 from .gather import GTree, gather
 from .unmap import GROUP_OUT, Unmapper, mtlx_name
 
 SOURCE_KEY = "mtlx_source"  # custom property on imported datablocks: the text datablock holding the source
-
-
-@dataclass(frozen=True)
-class ExportOptions:
-    surface: str = "open_pbr"  # Principled BSDF exports as open_pbr_surface, or standard_surface
-    flatten: bool = False  # pass the result through the core flattener, for tools that can't read nesting
-    search_paths: tuple[str, ...] = ()
-    texture_paths: str = "relative"  # "relative" to the exported file, or "absolute"
-    backup: bool = False
-
-
-@dataclass
-class ExportReport:
-    file: str
-    nodegraphs: list[str] = field(default_factory=list)
-    materials: list[str] = field(default_factory=list)
-    unsupported: list[dict[str, str]] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-    errors: list[str] = field(default_factory=list)
-
-    def as_dict(self) -> dict:
-        return {"file": self.file, "nodegraphs": self.nodegraphs, "materials": self.materials,
-                "unsupported": self.unsupported, "warnings": self.warnings, "errors": self.errors}
 
 
 def record_source(text: str, filename: str, datablocks) -> str:

@@ -130,7 +130,8 @@ def root_groups() -> list:
 def _export(args: argparse.Namespace) -> int:
     import bpy
 
-    from ..exp.pipeline import ExportOptions, export_materialx
+    from ..context import ExportOptions
+    from ..exp.pipeline import export_materialx
 
     if not _open_blend(args.blend):
         return EXIT_USAGE

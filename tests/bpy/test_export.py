@@ -129,7 +129,8 @@ def test_nested_groups_round_trip_through_materialx(tmp_path):
 
 
 def test_flatten_option_writes_no_nesting(tmp_path):
-    from mtlx_bridge.addon.exp.pipeline import ExportOptions, export_materialx
+    from mtlx_bridge.addon.context import ExportOptions
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
     from mtlx_bridge.mtlx_core.read import read_file
 
     reset_blender()

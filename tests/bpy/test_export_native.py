@@ -26,7 +26,8 @@ PRINCIPLED_TOLERANCE = 1e-4
 
 
 def export(path, materials=(), groups=(), **options):
-    from mtlx_bridge.addon.exp.pipeline import ExportOptions, export_materialx
+    from mtlx_bridge.addon.context import ExportOptions
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
 
     return export_materialx(path, materials, groups, ExportOptions(**options))
 
