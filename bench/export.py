@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import inspect
+import runpy
 import statistics
 import tempfile
 import time
@@ -40,7 +41,7 @@ def _load(name: str, path: Path):
 
 
 def load_bridge():
-    return _load("mtlx_bridge_cli", ROOT / "addon" / "cli.py").load_package()
+    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
 
 
 def _material(name: str):

@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import importlib.util
 import os
 import re
+import runpy
 import shutil
 import struct
 import sys
@@ -51,12 +51,7 @@ class ReferenceError_(Exception):  # noqa: N818 - a message carrier, not a Pytho
 # -- loading ------------------------------------------------------------------------------------------------------
 def load_bridge():
     """The repository as the ``mtlx_bridge`` package, loaded like addon/cli.py does."""
-    if "mtlx_bridge" in sys.modules:
-        return sys.modules["mtlx_bridge"]
-    spec = importlib.util.spec_from_file_location("mtlx_bridge_cli", ROOT / "addon" / "cli.py")
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
-    return cli.load_package()
+    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
 
 
 def cycles_osl():

@@ -12,7 +12,7 @@ Usage: python bench/import.py [--nodes 5000] [--per-graph 100] [--depth 5] [--re
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import runpy
 import statistics
 import tempfile
 import time
@@ -22,10 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def load_bridge():
-    spec = importlib.util.spec_from_file_location("mtlx_bridge_cli", ROOT / "addon" / "cli.py")
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
-    return cli.load_package()
+    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
 
 
 def generate(nodes: int, per_graph: int, depth: int) -> tuple[str, list]:

@@ -10,7 +10,7 @@ Usage: python scripts/main_job.py [SAMPLE.mtlx] [--out DIR]
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import runpy
 import sys
 from pathlib import Path
 
@@ -18,10 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _load_bridge():
-    spec = importlib.util.spec_from_file_location("mtlx_bridge_cli", ROOT / "addon" / "cli.py")
-    cli = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cli)
-    return cli.load_package()
+    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
 
 
 def main() -> int:

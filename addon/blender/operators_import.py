@@ -25,13 +25,12 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, FloatVectorProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from ..context import ImportOptions, ImportReport
+from ..context import DOCUMENT_KEY, ImportOptions, ImportReport, is_top_level
 from .preferences import import_options_from
 
 LOG_PROP = "materialx_import_log"  # custom property on imported datablocks: name of their import log text
 LOG_SUFFIX = " import log"
 WARNINGS_HEADER = "warnings:"
-DOCUMENT_KEY = "__document__"  # addon.map.plan.DOCUMENT_KEY, repeated so registering never loads the core
 _TREE_OWNERS = ("material", "world", "group")
 CANCELLED = "cancelled"
 
@@ -168,7 +167,7 @@ def placeable_groups(result) -> list:
     groups = getattr(result, "groups", {}) or {}
     if DOCUMENT_KEY in groups:
         return [groups[DOCUMENT_KEY]]
-    return [g for key, g in groups.items() if "/" not in key and not key.startswith("mx/")]
+    return [g for key, g in groups.items() if is_top_level(key)]
 
 
 def place_groups(tree, groups: Sequence, location: Sequence[float]) -> list:

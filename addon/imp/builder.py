@@ -13,14 +13,13 @@ from typing import Any
 
 import bpy
 
-from ..table import hooks
+from ..context import ImportContext, Progress
 from ..table.recipe import Recipe
-from ..table.types import socket_type, to_socket_value
-from . import hooks as _bpy_hooks  # noqa: F401  (registers the builder's hooks)
+from ..table.types import socket_type
+from . import hooks
 from .layout import layout_tree
 from .plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, TreePlan
-
-_SKIP_IDENTIFIERS = frozenset({"__extend__"})
+from .sockets import by_identifier, set_socket_value
 
 
 @dataclass
@@ -38,22 +37,19 @@ class BuildResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def _by_identifier(sockets) -> dict[str, Any]:
-    return {s.identifier: s for s in sockets if s.identifier not in _SKIP_IDENTIFIERS}
-
-
 class TreeBuilder:
-    def __init__(self, plan: ImportPlan):
+    def __init__(self, plan: ImportPlan, ctx: ImportContext):
         self.plan = plan
-        self.result = BuildResult()
+        self.ctx = ctx
+        self.result = BuildResult(warnings=ctx.warnings)
         # plan key -> (group, {input name: identifier}, {output name: identifier})
         self._interfaces: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
         self._recipe_groups: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
 
-    def build(self, progress=None) -> BuildResult:
+    def build(self, progress: Progress) -> BuildResult:
         count = len(self.plan.trees)
         for i, tree_plan in enumerate(self.plan.trees):
-            if progress is not None and i % 8 == 0:
+            if i % 8 == 0:
                 progress(i / count, f"building {tree_plan.name}")
             if tree_plan.kind == "material":
                 self._build_material(tree_plan)
@@ -108,7 +104,7 @@ class TreeBuilder:
 
     @staticmethod
     def _map_ids(sockets, ids: dict[str, str]) -> dict[str, Any]:
-        by_id = _by_identifier(sockets)
+        by_id = by_identifier(sockets)
         return {name: by_id[ident] for name, ident in ids.items() if ident in by_id}
 
     def _fill(self, tree, tp: TreePlan, built: dict[str, BuiltNode], owner=None) -> None:
@@ -128,7 +124,7 @@ class TreeBuilder:
                 # A connection Blender can't draw (a material-typed graph output, a document-level interface
                 # input): the element keeps it, and export writes it back while Blender adds no link there.
                 unlinked.append(f"{link.to_node}.{link.to_port}")
-                self.result.warnings.append(
+                self.ctx.warn(
                     f"{tp.name}: link {link.from_node}.{link.from_port} -> {link.to_node}.{link.to_port} "
                     "has no Blender socket; kept for export")
                 continue
@@ -158,7 +154,7 @@ class TreeBuilder:
             for sock in built.inputs.get(name, []):
                 set_socket_value(sock, mtype, value)
         if np_.recipe is not None and np_.recipe.hook:
-            hooks.run(np_.recipe.hook, node, np_, self.result.warnings)
+            hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
 
     @staticmethod
@@ -168,8 +164,8 @@ class TreeBuilder:
         spec = recipe.nodes[0]
         node = tree.nodes.new(spec.bl_idname)
         _set_props(node, spec.props)
-        ins = _by_identifier(node.inputs)
-        outs = _by_identifier(node.outputs)
+        ins = by_identifier(node.inputs)
+        outs = by_identifier(node.outputs)
         skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
         for ident, value in spec.defaults.items():
             if ident not in skip:
@@ -203,21 +199,21 @@ class TreeBuilder:
             node = group.nodes.new(spec.bl_idname)
             node.name = spec.key
             _set_props(node, spec.props)
-            ins = _by_identifier(node.inputs)
+            ins = by_identifier(node.inputs)
             for ident, value in spec.defaults.items():
                 ins[ident].default_value = value
             made[spec.key] = node
         for (fk, fs), (tk, ts) in recipe.links:
-            group.links.new(_by_identifier(made[fk].outputs)[fs], _by_identifier(made[tk].inputs)[ts])
+            group.links.new(by_identifier(made[fk].outputs)[fs], by_identifier(made[tk].inputs)[ts])
         gin_out = self._map_ids(gin.outputs, in_ids)
         for name, refs in recipe.inputs.items():
             if name in gin_out:
                 for key, ident in refs:
-                    group.links.new(gin_out[name], _by_identifier(made[key].inputs)[ident])
+                    group.links.new(gin_out[name], by_identifier(made[key].inputs)[ident])
         gout_in = self._map_ids(gout.inputs, out_ids)
         for name, (key, ident) in recipe.outputs.items():
             if name in gout_in:
-                group.links.new(_by_identifier(made[key].outputs)[ident], gout_in[name])
+                group.links.new(by_identifier(made[key].outputs)[ident], gout_in[name])
         self._recipe_groups[nodedef_name] = (group, in_ids, out_ids)
         return group, in_ids, out_ids
 
@@ -237,28 +233,11 @@ def _set_props(node, props) -> None:
             setattr(node, prop, value)
 
 
-def set_socket_value(sock, mtype: str, value) -> None:
-    """Write a MaterialX value into a socket, broadcasting a scalar into a vector or colour socket as a
-    link into that socket would (the float-operand ``FA`` nodedefs rely on it)."""
-    if not hasattr(sock, "default_value"):
-        return
-    converted = to_socket_value(mtype, value)
-    current = sock.default_value
-    width = len(current) if hasattr(current, "__len__") else 0
-    if width and not isinstance(converted, tuple):
-        converted = (float(converted),) * 3 + ((1.0,) if width == 4 else ())
-    elif width and len(converted) != width:
-        converted = (tuple(converted) + (0.0, 0.0, 0.0, 1.0)[len(converted):])[:width]
-    elif not width and isinstance(converted, tuple):
-        converted = converted[0]
-    sock.default_value = converted
-
-
 def _json(value: dict) -> str:
     return json.dumps(value)
 
 
-def build_plan(plan: ImportPlan, progress=None) -> BuildResult:
+def build_plan(plan: ImportPlan, ctx: ImportContext, progress: Progress | None = None) -> BuildResult:
     """Build every tree of a plan; ``progress(fraction, message)`` is called as trees are built (an exception
     it raises stops the build, and the importer rolls back what was made)."""
-    return TreeBuilder(plan).build(progress)
+    return TreeBuilder(plan, ctx).build(progress or ctx.progress)

@@ -1,9 +1,11 @@
 """Build hooks (bpy): the few things a declarative recipe can't say, such as loading an image datablock.
 
-They register into the plain registry of addon/map/hooks.py.
+A recipe names its hook (``Recipe.hook``, a string); ``HOOKS`` at the bottom of this module is the one list
+of hook bodies, so the table never imports bpy or this module. A hook runs once per built node, after the
+recipe made it and set its socket values, before any link is made: ``fn(node, plan_node, ctx)`` with the
+import's ``ImportContext`` (folders, options, warnings).
 
-A hook runs once per built node, after the recipe made it and set its socket values, before any link is made:
-``fn(node, plan_node, warnings)``. The plan records string and filename inputs (which can't be sockets) in
+The plan records string and filename inputs (which can't be sockets) in
 ``plan_node.props["mtlx_strings"]`` (see plan.py ``_property_value``).
 
 A multi-node recipe is one group shared by every node of a nodedef, so a hook that must change something
@@ -11,7 +13,7 @@ inside it for one instance gives that instance a *variant*: a copy of the group,
 instance needing the same change (``_variant``). Swapping a group node's tree for a copy with the same
 interface keeps its sockets (identifiers are copied), so the links made afterwards still land.
 
-Hooks never fail an import: what Blender can't represent is a warning appended to ``warnings``.
+Hooks never fail an import: what Blender can't represent is a warning (``ctx.warn``).
 """
 
 from __future__ import annotations
@@ -19,15 +21,18 @@ from __future__ import annotations
 import glob
 import os
 import re
-import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
 import bpy
 
+from ..context import ImportContext, is_shared_group
 from ..table.colorspaces import image_colorspace
-from ..table.families.geometry import BLENDER_SPACE
-from ..table.hooks import hook
+from ..table.families.color import FRAME_HOOK, TIME_HOOK
+from ..table.families.geometry import BLENDER_SPACE, SPACE_HOOK
+from ..table.families.math_more import TRANSFORM_HOOK
+from ..table.families.shading import HOOK as SHADING_HOOK
+from .sockets import set_socket_value
 
 
 # -- shared helpers ---------------------------------------------------------------------------------------------
@@ -45,7 +50,7 @@ def _where(plan_node, node=None) -> str:
     """Where a warning points: the element's name path, or inside a definition's per-instance group (named
     ``mx/<nodedef>/<instance path>``) that group and the node, which says which instance it is."""
     tree = getattr(node, "id_data", None)
-    if tree is not None and tree.name.startswith("mx/"):
+    if tree is not None and is_shared_group(tree.name):
         return f"{tree.name}/{plan_node.name}"
     return plan_node.props.get("mtlx_name_path") or plan_node.name
 
@@ -69,45 +74,42 @@ def _variant(node, key: str, edit: Callable[[Any], None]):
     return variant
 
 
-def _check_index(node, plan_node, warnings: list[str], what: str) -> None:
+def _check_index(node, plan_node, ctx: ImportContext, what: str) -> None:
     """MaterialX numbers UV sets and colour sets; Blender names them, and its nameless default is the active
     render one, which is MaterialX's index 0 on meshes whose first set is the render one."""
     entry = plan_node.values.get("index")
     index = int(entry[1]) if entry is not None else 0
     if index != 0:
-        warnings.append(f"{_where(plan_node, node)}: {what} index {index} can't be chosen by number in Blender; the "
+        ctx.warn(f"{_where(plan_node, node)}: {what} index {index} can't be chosen by number in Blender; the "
                         "active render one is used (set its name on the node)")
 
 
 # -- geometric nodes --------------------------------------------------------------------------------------------
-@hook("uvmap")
-def _uvmap(node, plan_node, warnings: list[str]) -> None:
-    _check_index(node, plan_node, warnings, "colour set" if plan_node.category == "geomcolor" else "UV set")
+def _uvmap(node, plan_node, ctx: ImportContext) -> None:
+    _check_index(node, plan_node, ctx, "colour set" if plan_node.category == "geomcolor" else "UV set")
 
 
-@hook("space")
-def _space(node, plan_node, warnings: list[str]) -> None:
+def _space(node, plan_node, ctx: ImportContext) -> None:
     """position/normal/tangent/bitangent/viewdirection: the recipe group transforms world space into the
     nodedef's default space; an instance asking for another space gets the variant converting to that one."""
     if plan_node.category in ("tangent", "bitangent"):
-        _check_index(node, plan_node, warnings, "UV set")
+        _check_index(node, plan_node, ctx, "UV set")
     space = _string(plan_node, "space")
     if not space or node.node_tree is None or "xf" not in node.node_tree.nodes:
         return
     target = BLENDER_SPACE.get(space)
     if target is None:
-        warnings.append(f"{_where(plan_node, node)}: space '{space}' is not object, model or world; kept "
+        ctx.warn(f"{_where(plan_node, node)}: space '{space}' is not object, model or world; kept "
                         f"{node.node_tree.nodes['xf'].convert_to.lower()} space")
         return
     if node.node_tree.nodes["xf"].convert_to != target:
         _variant(node, target.lower(), lambda tree: setattr(tree.nodes["xf"], "convert_to", target))
 
 
-@hook("geomprop")
-def _geomprop(node, plan_node, warnings: list[str]) -> None:
+def _geomprop(node, plan_node, ctx: ImportContext) -> None:
     name = _string(plan_node, "geomprop")
     if not name:
-        warnings.append(f"{_where(plan_node, node)}: geompropvalue without a geomprop name reads nothing (0)")
+        ctx.warn(f"{_where(plan_node, node)}: geompropvalue without a geomprop name reads nothing (0)")
     node.attribute_name = name
 
 
@@ -118,8 +120,7 @@ _TILE_TOKENS = ("<UDIM>", "<UVTILE>")
 _TILE_PATTERNS = {"<UDIM>": r"\d{4}", "<UVTILE>": r"u\d+_v\d+"}
 
 
-@hook("image")
-def _image(node, plan_node, warnings: list[str]) -> None:
+def _image(node, plan_node, ctx: ImportContext) -> None:
     """Load the file (or keep a missing one as a path), then colour space, extension and interpolation."""
     where = _where(plan_node, node)
     record = _strings(plan_node).get("file") or {}
@@ -127,19 +128,19 @@ def _image(node, plan_node, warnings: list[str]) -> None:
     out_type = (plan_node.interface[1].get("out") if plan_node.interface else None) or "color3"
     image = None
     if value:
-        image = _load_image(value, record, out_type, where, warnings)
+        image = _load_image(value, record, out_type, where, ctx)
     else:
-        warnings.append(f"{where}: image has no file; Blender shows its missing-texture colour, MaterialX the "
+        ctx.warn(f"{where}: image has no file; Blender shows its missing-texture colour, MaterialX the "
                         "`default` input")
-    extension = _extension(plan_node, where, warnings)
+    extension = _extension(plan_node, where, ctx)
     filtertype = _string(plan_node, "filtertype", "linear")
     interpolation = INTERPOLATIONS.get(filtertype)
     if interpolation is None:
-        warnings.append(f"{where}: filtertype '{filtertype}' unknown; linear used")
+        ctx.warn(f"{where}: filtertype '{filtertype}' unknown; linear used")
         interpolation = "Linear"
     for unsupported in ("layer", "framerange"):
         if _string(plan_node, unsupported):
-            warnings.append(f"{where}: image {unsupported} '{_string(plan_node, unsupported)}' is not applied")
+            ctx.warn(f"{where}: image {unsupported} '{_string(plan_node, unsupported)}' is not applied")
 
     def configure(tex) -> None:
         tex.image = image
@@ -153,20 +154,20 @@ def _image(node, plan_node, warnings: list[str]) -> None:
     _variant(node, key, lambda tree: configure(tree.nodes["tex"]))
 
 
-def _extension(plan_node, where: str, warnings: list[str]) -> str:
+def _extension(plan_node, where: str, ctx: ImportContext) -> str:
     u = _string(plan_node, "uaddressmode", "periodic")
     v = _string(plan_node, "vaddressmode", "periodic")
     if u != v:
-        warnings.append(f"{where}: address modes differ per axis (u {u}, v {v}); Blender has one extension "
+        ctx.warn(f"{where}: address modes differ per axis (u {u}, v {v}); Blender has one extension "
                         f"mode, u's is used")
     extension = EXTENSIONS.get(u)
     if extension is None:
-        warnings.append(f"{where}: address mode '{u}' unknown; periodic used")
+        ctx.warn(f"{where}: address mode '{u}' unknown; periodic used")
         return "REPEAT"
     if u == "constant" or v == "constant":
         entry = plan_node.values.get("default")
         if entry is not None and any(float(c) != 0.0 for c in _components(entry[1])):
-            warnings.append(f"{where}: outside the image Blender's CLIP gives 0, not the `default` value")
+            ctx.warn(f"{where}: outside the image Blender's CLIP gives 0, not the `default` value")
     return extension
 
 
@@ -174,13 +175,13 @@ def _components(value) -> tuple:
     return tuple(value) if isinstance(value, (tuple, list)) else (value,)
 
 
-def _load_image(value: str, record: dict, out_type: str, where: str, warnings: list[str]):
-    path, found = _resolve(value, record)
+def _load_image(value: str, record: dict, out_type: str, where: str, ctx: ImportContext):
+    path, found = _resolve(value, record, ctx)
     if "[" in value and "]" in value:
-        warnings.append(f"{where}: file name '{value}' may hold unresolved MaterialX tokens ([name])")
-    colorspace, reason = image_colorspace(out_type, record.get("colorspace"), _available_colorspaces())
+        ctx.warn(f"{where}: file name '{value}' may hold unresolved MaterialX tokens ([name])")
+    colorspace, reason = image_colorspace(out_type, record.get("colorspace"), _available_colorspaces(ctx))
     if colorspace is None:
-        warnings.append(f"{where}: {reason}")
+        ctx.warn(f"{where}: {reason}")
     tiled = any(t in path for t in _TILE_TOKENS)
     requested = record.get("colorspace") or ""
     image = _existing(path, colorspace, requested, tiled)
@@ -191,7 +192,7 @@ def _load_image(value: str, record: dict, out_type: str, where: str, warnings: l
         if tiled:
             image.source = "TILED"  # Blender finds the other tiles and puts the token back in filepath
     else:
-        warnings.append(f"{where}: image file '{value}' not found (looked for {path}); kept as a path (Blender "
+        ctx.warn(f"{where}: image file '{value}' not found (looked for {path}); kept as a path (Blender "
                         "shows its missing-texture colour where MaterialX shows `default`)")
         image = bpy.data.images.new(os.path.basename(path) or "missing", 1, 1)
         image.source = "TILED" if tiled else "FILE"
@@ -220,14 +221,14 @@ def _existing(path: str, colorspace: str | None, requested: str, tiled: bool):
     return None
 
 
-def _resolve(value: str, record: dict) -> tuple[str, str | None]:
-    """(absolute path to keep, existing file to load or None). A relative name is looked up in the folder the
-    plan records (``folder``: the document's), then in ``folders`` (extra texture folders), else the imported
-    document's folder; a UDIM/UVTILE name is found by its first tile. The first candidate is kept if none
-    exists, so the path a user sees is the document-relative one."""
-    folders = [f for f in (record.get("folder"), *record.get("folders", ())) if f] or [_document_folder()]
-    folders = [f for f in folders if f]
-    candidates = [value] if os.path.isabs(value) else [os.path.join(f, value) for f in folders] or [value]
+def _resolve(value: str, record: dict, ctx: ImportContext) -> tuple[str, str | None]:
+    """(absolute path to keep, existing file to load or None). A relative name is looked up in the folder of the
+    document that set it (the plan's ``record["folder"]``: an included document's own folder), then in the
+    import's document folder, then in the texture folders of the options (the "Texture Folders" preference);
+    a UDIM/UVTILE name is found by its first tile. The first candidate is kept if none exists, so the path a
+    user sees is the document-relative one."""
+    folders = list(dict.fromkeys(f for f in (record.get("folder"), ctx.document_folder, *ctx.texture_folders) if f))
+    candidates = [value] if os.path.isabs(value) else [os.path.join(f, value) for f in folders]
     candidates = [os.path.normpath(os.path.abspath(c)) for c in candidates]
     for path in candidates:
         found = _first_tile(path) if any(t in path for t in _TILE_TOKENS) else (path if os.path.isfile(path)
@@ -246,25 +247,13 @@ def _first_tile(path: str) -> str | None:
     return tiles[0] if tiles else None
 
 
-def _document_folder() -> str | None:
-    """The folder of the document being imported, until the plan records it with each filename (see the
-    report: ``record["folder"]``). Read from the running ``import_materialx(path)`` call: a stopgap."""
-    frame = sys._getframe(1)
-    while frame is not None:
-        if frame.f_code.co_name == "import_materialx" and isinstance(frame.f_locals.get("path"), str):
-            return os.path.dirname(os.path.abspath(frame.f_locals["path"]))
-        frame = frame.f_back
-    return None
-
-
-_COLORSPACES: list[str] = []
-
-
-def _available_colorspaces() -> list[str]:
-    if not _COLORSPACES:
+def _available_colorspaces(ctx: ImportContext) -> list[str]:
+    """Blender's input colour space names (its OCIO config), read once per import."""
+    names = ctx.cache.get("colorspaces")
+    if names is None:
         prop = bpy.types.ColorManagedInputColorspaceSettings.bl_rna.properties["name"]
-        _COLORSPACES.extend(item.identifier for item in prop.enum_items)
-    return _COLORSPACES
+        names = ctx.cache["colorspaces"] = [item.identifier for item in prop.enum_items]
+    return names
 
 
 # -- application: live scene frame and time through drivers ------------------------------------------------------
@@ -290,11 +279,74 @@ def _rna_escape(name: str) -> str:
     return name.replace("\\", "\\\\").replace('"', '\\"')
 
 
-@hook("scene_frame")
-def _frame_driver(node: Any, plan_node: Any, warnings: list[str]) -> None:
+def _frame_driver(node: Any, plan_node: Any, ctx: ImportContext) -> None:
     _drive(node, "frame")
 
 
-@hook("scene_time")
-def _time_driver(node: Any, plan_node: Any, warnings: list[str]) -> None:
+def _time_driver(node: Any, plan_node: Any, ctx: ImportContext) -> None:
     _drive(node, "frame * fps_base / fps", ("render.fps", "render.fps_base"))
+
+
+# -- shading: scatter_mode variants ------------------------------------------------------------------------------
+def _shading(node: Any, plan_node: Any, ctx: ImportContext) -> None:
+    """Per instance: wire a scatter_mode variant of the shared group; swapping the group rebuilds the node's
+    sockets, so its values and the nodedef defaults are written again."""
+    mode = _string(plan_node, "scatter_mode", "R")
+    if mode not in ("R", "T", "RT"):
+        ctx.warn(f"{plan_node.name}: scatter_mode '{mode}' is not R, T or RT; using R")
+    if mode not in ("T", "RT") or getattr(node, "node_tree", None) is None:
+        return  # the shared group's interface already holds the nodedef defaults (plan.interface_defaults)
+
+    def rewire(variant: Any) -> None:
+        weight, branch = variant.nodes.get("weight"), variant.nodes.get(mode)
+        if weight is not None and branch is not None:
+            target = next(s for s in weight.inputs if s.identifier == "Shader_001")
+            variant.links.new(branch.outputs[0], target)
+
+    _variant(node, f"scatter_{mode}", rewire)
+    sockets = {s.name: s for s in node.inputs if s.identifier != "__extend__"}
+    in_types = plan_node.interface[0] if plan_node.interface else {}
+    defaults = {n: (in_types[n], v) for n, v in plan_node.interface_defaults.items() if n in in_types}
+    # The node's own values win; they are set again because swapping node_tree rebuilds the sockets.
+    for name, (mtype, value) in {**defaults, **plan_node.values}.items():
+        if name in sockets:
+            set_socket_value(sockets[name], mtype, value)
+
+
+# -- transformpoint/vector/normal: spaces known per instance ------------------------------------------------------
+_TRANSFORM_SPACES = {"model": "OBJECT", "object": "OBJECT", "world": "WORLD"}
+
+
+def _transform_spaces(node: Any, plan_node: Any, ctx: ImportContext) -> None:
+    """fromspace/tospace are strings, known per instance only. Like MaterialX's code generators, a pair that
+    isn't object<->world (the same space, an empty or unknown name) leaves the vector as it is."""
+    spaces = []
+    for port in ("fromspace", "tospace"):
+        text = str(_string(plan_node, port)).strip()
+        space = _TRANSFORM_SPACES.get(text.lower())
+        if space is None and text:
+            ctx.warn(f"{plan_node.name}: unknown {port} '{text}'; the vector is passed through")
+        spaces.append(space)
+    if None not in spaces:
+        node.convert_from, node.convert_to = spaces
+
+
+Hook = Callable[[Any, Any, ImportContext], None]
+# The one list of build hooks, by the names recipes give them (Recipe.hook).
+HOOKS: dict[str, Hook] = {
+    "uvmap": _uvmap,
+    SPACE_HOOK: _space,
+    "geomprop": _geomprop,
+    "image": _image,
+    FRAME_HOOK: _frame_driver,
+    TIME_HOOK: _time_driver,
+    SHADING_HOOK: _shading,
+    TRANSFORM_HOOK: _transform_spaces,
+}
+
+
+def run(name: str, node: Any, plan_node: Any, ctx: ImportContext) -> None:
+    fn = HOOKS.get(name)
+    if fn is None:
+        raise KeyError(f"unknown build hook '{name}'")
+    fn(node, plan_node, ctx)

@@ -1,27 +1,33 @@
-"""The import pipeline: read -> resolve/validate -> map (plan) -> build. Used by the operator and the CLI."""
+"""The import pipeline: read -> resolve/validate -> plan -> build, with one ImportContext for every step.
+
+Used by the operator, the CLI and the USD hook.
+"""
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 # The core is imported relatively, as Blender's extension rules require.
 from ...mtlx_core.errors import MtlxError, Severity
 from ...mtlx_core.library import load_library
 from ...mtlx_core.read import read_file
 from ...mtlx_core.validate import validate_document
-from ..context import ImportOptions, ImportReport
-from .plan import DOCUMENT_KEY, plan_document
+from ..context import ImportContext, ImportOptions, ImportReport, Progress, is_shared_group, is_top_level
+from .plan import plan_document
+from .source import record_source
 
 
 def import_materialx(path: str, options: ImportOptions | None = None,
-                     progress: Callable[[float, str], None] | None = None) -> tuple[ImportReport, object | None]:
+                     progress: Progress | None = None) -> tuple[ImportReport, object | None]:
     """Import one .mtlx file into bpy.data. Returns the report and the build result (None on errors).
 
     Nothing is created when the document has errors: they are all collected first, then reported together.
     """
-    options = options or ImportOptions()
-    progress = progress or (lambda fraction, message: None)
+    ctx = ImportContext(path, options or ImportOptions())
+    if progress is not None:
+        ctx.progress = progress
+    options, progress = ctx.options, ctx.progress
     report = ImportReport(file=path)
     progress(0.0, "reading")
     try:
@@ -30,7 +36,7 @@ def import_materialx(path: str, options: ImportOptions | None = None,
         report.errors.append(str(exc))
         return report, None
     progress(0.1, "validating")
-    library = load_library(options.search_paths)
+    library = load_library(ctx.library_folders)
     issues = list(doc.read_issues) + validate_document(doc, library)
     report.errors += [str(i) for i in issues if i.severity is Severity.ERROR]
     report.warnings += [str(i) for i in issues if i.severity is Severity.WARNING]
@@ -47,15 +53,13 @@ def import_materialx(path: str, options: ImportOptions | None = None,
 
     progress(0.3, "building")
     with _rollback_on_failure():
-        result = build_plan(plan, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
-    report.warnings += result.warnings
-    top_level = [g for k, g in result.groups.items() if "/" not in k or k == DOCUMENT_KEY]
-    from ..exp.pipeline import record_source
-
+        result = build_plan(plan, ctx, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
+    report.warnings += ctx.warnings
+    top_level = [g for k, g in result.groups.items() if is_top_level(k)]
     report.source = record_source(_source_text(path, doc), path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
     progress(1.0, "done")
-    report.node_groups = [g.name for k, g in result.groups.items() if not k.startswith("mx/")]
+    report.node_groups = [g.name for k, g in result.groups.items() if not is_shared_group(k)]
     report.nodes = result.node_count
     report.max_depth = max((t.depth for t in plan.trees), default=0)
     return report, result

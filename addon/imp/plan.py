@@ -22,12 +22,12 @@ from ...mtlx_core.model import Comment, Document, Element, Input, Node, NodeDef,
 from ...mtlx_core.resolve import Resolver, resolved_filename
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
 from ...mtlx_core.write import to_string
+from ..context import DOCUMENT_KEY
 from ..table.recipe import Recipe, port_types, recipe_for
 from ..table.types import is_property_only, socket_type
 
 GROUP_INPUT = "__group_input__"
 GROUP_OUTPUT = "__group_output__"
-DOCUMENT_KEY = "__document__"
 LOCATION_SCALE = 200.0  # Blender units per MaterialX xpos/ypos unit; export divides by the same factor
 MAX_PLACEHOLDER_INPUTS = 256  # sockets on a placeholder group; a node may list more (hostile input)
 MATERIAL_CATEGORIES = frozenset({"surfacematerial", "volumematerial"})

@@ -40,7 +40,7 @@ class Recipe:
     links: tuple[tuple[SocketRef, SocketRef], ...] = ()  # (from output, to input) inside the recipe
     exact: bool = True  # False: Blender's node differs from MaterialX's by design (said in `note`)
     note: str = ""
-    hook: str = ""  # name of a build hook (addon/builder/hooks.py) for what a table can't say: image loading
+    hook: str = ""  # name of a build hook (addon/imp/hooks.py: HOOKS) for what a table can't say: image loading
 
     @property
     def is_single(self) -> bool:

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..context import ImportOptions
+from ..context import ImportOptions, is_shared_group
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
@@ -124,7 +124,7 @@ def root_groups() -> list:
                                                                    if m.node_tree is not None)]
             for n in t.nodes if n.bl_idname == "ShaderNodeGroup" and n.node_tree is not None}
     return [g for g in bpy.data.node_groups if g.bl_idname == "ShaderNodeTree" and g.name not in used
-            and not g.name.startswith("mx/")]
+            and not is_shared_group(g.name)]
 
 
 def _export(args: argparse.Namespace) -> int:

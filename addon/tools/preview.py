@@ -10,6 +10,7 @@ from pathlib import Path
 
 import bpy
 
+from ..context import DOCUMENT_KEY, is_top_level
 from .render import RenderResult, emission_material, render, setup_recipe_scene
 
 
@@ -41,7 +42,7 @@ def render_preview(result, path: str) -> str:
         mat = next(iter(result.materials.values()))
         scene = setup_recipe_scene(mat, size=256, samples=32, shape="SPHERE")
     else:
-        graphs = [g for k, g in result.groups.items() if not k.startswith("mx/") and k != "__document__"]
+        graphs = [g for k, g in result.groups.items() if is_top_level(k) and k != DOCUMENT_KEY]
         if not graphs:
             raise ValueError("nothing to render: the document has no material and no nodegraph")
         scene = setup_recipe_scene(group_output_material(graphs[-1]), size=64)

@@ -6,8 +6,7 @@ edits), so these tests exercise the same relative imports Blender uses.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
+import runpy
 import tempfile
 from pathlib import Path
 
@@ -15,11 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def bridge():
-    spec = importlib.util.spec_from_file_location("mtlx_bridge_cli", ROOT / "addon" / "cli.py")
-    cli = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("mtlx_bridge_cli", cli)
-    spec.loader.exec_module(cli)
-    return cli.load_package()
+    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
 
 
 def reset_blender() -> None:

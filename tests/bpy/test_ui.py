@@ -423,6 +423,43 @@ def test_library_folder_from_preferences_reaches_the_import(fresh, prefs, tmp_pa
     assert "again.mtlx import log" not in bpy.data.texts
 
 
+TEXTURE_DOC = textwrap.dedent("""\
+    <?xml version="1.0"?>
+    <materialx version="1.39">
+      <nodegraph name="G">
+        <image name="img" type="color3">
+          <input name="file" type="filename" value="only_in_pref.png" />
+        </image>
+        <output name="out" type="color3" nodename="img" />
+      </nodegraph>
+    </materialx>
+    """)
+
+
+def test_texture_folder_from_preferences_reaches_the_build(fresh, prefs, tmp_path):
+    """A texture found only in a "Texture Folders" preference folder is the one loaded (the preference once
+    stopped half-way: the build hooks never saw the options)."""
+    import bpy
+
+    tex = tmp_path / "textures"
+    tex.mkdir()
+    image = bpy.data.images.new("seed", 2, 2)
+    image.pixels[:] = [0.25, 0.5, 0.75, 1.0] * 4
+    image.filepath_raw = str(tex / "only_in_pref.png")
+    image.file_format = "PNG"
+    image.save()
+    bpy.data.images.remove(image)
+    (tmp_path / "docs").mkdir()
+    doc = _write(tmp_path / "docs", "tex.mtlx", TEXTURE_DOC)
+    prefs.texture_paths.add().path = str(tex)
+    assert bpy.ops.import_scene.materialx(filepath=doc) == {"FINISHED"}
+    loaded = [i for i in bpy.data.images if i.get("mtlx_file") == "only_in_pref.png"]
+    assert len(loaded) == 1
+    assert Path(bpy.path.abspath(loaded[0].filepath)).resolve() == (tex / "only_in_pref.png").resolve()
+    assert tuple(loaded[0].size) == (2, 2) and abs(loaded[0].pixels[1] - 0.5) < 0.01  # the file itself was read
+    assert "tex.mtlx import log" not in bpy.data.texts  # no "image file not found" warning
+
+
 def test_preferences_build_the_export_options(fresh, prefs, tmp_path):
     import bpy
     from mtlx_bridge.addon.blender.preferences import export_defaults, export_options_from

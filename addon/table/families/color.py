@@ -272,7 +272,7 @@ def _constant(nd: NodeDef) -> Recipe | None:
 
 
 # -- application: live scene frame and time through drivers ------------------------------------------------------
-FRAME_HOOK = "scene_frame"  # the hooks themselves (bpy drivers) live in addon/builder/hooks.py
+FRAME_HOOK = "scene_frame"  # the hooks themselves (bpy drivers) live in addon/imp/hooks.py
 TIME_HOOK = "scene_time"
 # Shaders have no frame input in Blender 5.0 (no Scene Time shader node), so a Value node is driven by the
 # scene: drivers re-evaluate on every frame change and in renders, and these simple expressions need no

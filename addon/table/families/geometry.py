@@ -1,7 +1,7 @@
 """Geometric nodes (texcoord, position, normal, tangent, bitangent, geomcolor, geompropvalue, bump), the NPR
 view direction, and the convolution nodes.
 
-What a one-node table can't say is left to build hooks (addon/builder/hooks.py): which UV map, colour attribute
+What a one-node table can't say is left to build hooks (addon/imp/hooks.py): which UV map, colour attribute
 or named attribute to read, and which ``space`` an instance asks for. Nodes with a ``space`` string are small
 groups ending in a Vector Transform from world space (Blender's geometric outputs are world space) to the
 nodedef's default space; the "space" hook gives an instance asking for another space its own variant.

@@ -19,7 +19,6 @@ from collections.abc import Callable
 from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ..hooks import hook
 from ..recipe import Entry, Recipe, port_types, register
 from .math import CHANNELS, CLAMPED_NOTE, SCALAR_TYPES, SHADER_CLOSURES, In, RecipeBuilder, finish
 
@@ -158,7 +157,8 @@ def _normalmap(nd: NodeDef) -> Recipe | None:
 
 
 # -- space transforms ---------------------------------------------------------------------------------------
-_SPACES = {"model": "OBJECT", "object": "OBJECT", "world": "WORLD"}
+# fromspace/tospace are strings known per instance: the transform_spaces build hook sets them.
+TRANSFORM_HOOK = "mtlx_math_transform_spaces"
 
 
 def _transform(vector_type: str) -> Callable[[NodeDef], Recipe | None]:
@@ -169,25 +169,9 @@ def _transform(vector_type: str) -> Callable[[NodeDef], Recipe | None]:
         b = RecipeBuilder(nd)
         key = b.node("ShaderNodeVectorTransform", {"vector_type": vector_type, "convert_from": "WORLD",
                                                    "convert_to": "WORLD"}, Vector=In("in"))
-        return finish(b, (key, "Vector"), outs["out"], hook="mtlx_math_transform_spaces")
+        return finish(b, (key, "Vector"), outs["out"], hook=TRANSFORM_HOOK)
 
     return recipe
-
-
-@hook("mtlx_math_transform_spaces")
-def _transform_spaces(node: Any, plan_node: Any, warnings: list[str]) -> None:
-    """fromspace/tospace are strings, known per instance only. Like MaterialX's code generators, a pair that
-    isn't object<->world (the same space, an empty or unknown name) leaves the vector as it is."""
-    strings = plan_node.props.get("mtlx_strings") or {}
-    spaces = []
-    for port in ("fromspace", "tospace"):
-        text = str((strings.get(port) or {}).get("value", "")).strip()
-        space = _SPACES.get(text.lower())
-        if space is None and text:
-            warnings.append(f"{plan_node.name}: unknown {port} '{text}'; the vector is passed through")
-        spaces.append(space)
-    if None not in spaces:
-        node.convert_from, node.convert_to = spaces
 
 
 def _expand(nd: NodeDef) -> Recipe | None:

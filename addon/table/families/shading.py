@@ -25,37 +25,18 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ....mtlx_core.values import MtlxValueError, Value, parse_value
+from ....mtlx_core.values import MtlxValueError, parse_value
 from .. import surfaces as sf
-from ..hooks import hook
 from ..recipe import Entry, Recipe, SocketRef, port_types, register, single
 from ..surfaces import E, I, clamp, gt, lerp, op, select
 from ..types import SHADER_SOCKET, socket_type, to_socket_value
 from .shading_utils import RecipeBuilder, utility_entries
 
-HOOK = "mtlx_shading"
+HOOK = "mtlx_shading"  # per-instance scatter_mode variants (addon/imp/hooks.py)
 # Principled BSDF socket identifier -> feed kind ("c" colour, "v" vector, "f" float).
 PRINCIPLED_KINDS = {"Base Color": "c", "Specular Tint": "c", "Coat Tint": "c", "Sheen Tint": "c",
                     "Emission Color": "c", "Subsurface Radius": "v", "Normal": "v", "Tangent": "v",
                     "Coat Normal": "v"}
-# Nodedef defaults of multi-node recipes, by nodedef name: applied by the hook (group interfaces built from
-# port types alone carry no MaterialX defaults; see the report).
-_DEFAULTS: dict[str, dict[str, tuple[str, Value]]] = {}
-
-
-def _remember_defaults(nd: NodeDef) -> None:
-    found: dict[str, tuple[str, Value]] = {}
-    for inp in nd.inputs():
-        text = inp.attrs.get("value")
-        if text is None or socket_type(inp.type) in (None, SHADER_SOCKET):
-            continue
-        try:
-            found[inp.name] = (inp.type, parse_value(inp.type, text))
-        except MtlxValueError:
-            continue
-    _DEFAULTS[nd.name] = found
-
-
 def _nd_default(nd: NodeDef, name: str, kind: str) -> Any:
     inp = nd.input(name)
     if inp is None or inp.attrs.get("value") is None or socket_type(inp.type) in (None, SHADER_SOCKET):
@@ -91,25 +72,7 @@ def _native(bl_idname: str, inputs: Mapping[str, tuple[str, str]], outputs: Mapp
     return recipe
 
 
-_RECIPES: dict[int, tuple[NodeDef, Recipe | None]] = {}  # by nodedef identity (the nodedef kept alive)
-
-
-def cached(make: Callable[[NodeDef], Recipe | None]) -> Callable[[NodeDef], Recipe | None]:
-    """recipe_for runs once per node instance; compiling a surface model's expressions once per nodedef is
-    enough (the recipe is immutable)."""
-
-    def recipe(nd: NodeDef) -> Recipe | None:
-        hit = _RECIPES.get(id(nd))
-        if hit is None or hit[0] is not nd:
-            hit = (nd, make(nd))
-            _RECIPES[id(nd)] = hit
-        return hit[1]
-
-    return recipe
-
-
 def _built(nd: NodeDef, b: RecipeBuilder, outputs: Mapping[str, Any], exact: bool, note: str) -> Recipe:
-    _remember_defaults(nd)
     return b.recipe(outputs, exact=exact, note=note, hook=HOOK)
 
 
@@ -318,41 +281,6 @@ def _unlit(b: RecipeBuilder) -> SocketRef:
     return out
 
 
-# -- the build hook -------------------------------------------------------------------------------------------
-def _shading_hook(node: Any, plan_node: Any, warnings: list[str]) -> None:
-    """Per instance: wire a scatter_mode variant of the shared group; swapping the group rebuilds the node's
-    sockets, so its values and the nodedef defaults are written again."""
-    from ...imp.builder import set_socket_value
-
-    mode = plan_node.props.get("mtlx_strings", {}).get("scatter_mode", {}).get("value", "R")
-    if mode not in ("R", "T", "RT"):
-        warnings.append(f"{plan_node.name}: scatter_mode '{mode}' is not R, T or RT; using R")
-    if mode not in ("T", "RT") or getattr(node, "node_tree", None) is None:
-        return  # the shared group's interface already holds the nodedef defaults (plan.interface_defaults)
-    _use_variant(node, mode)
-    sockets = {s.name: s for s in node.inputs if s.identifier != "__extend__"}
-    defaults = _DEFAULTS.get(plan_node.props.get("mtlx_nodedef", ""), {})
-    # The node's own values win; they are set again because swapping node_tree rebuilds the sockets.
-    for name, (mtype, value) in {**defaults, **plan_node.values}.items():
-        if name in sockets:
-            set_socket_value(sockets[name], mtype, value)
-
-
-def _use_variant(node: Any, mode: str) -> None:
-    def rewire(variant: Any) -> None:
-        weight, branch = variant.nodes.get("weight"), variant.nodes.get(mode)
-        if weight is not None and branch is not None:
-            target = next(s for s in weight.inputs if s.identifier == "Shader_001")
-            variant.links.new(branch.outputs[0], target)
-
-    from ...imp.hooks import _variant
-
-    _variant(node, f"scatter_{mode}", rewire)
-
-
-hook(HOOK)(_shading_hook)
-
-
 # -- the table ----------------------------------------------------------------------------------------------------
 def _unsupported(reason: str) -> Callable[[NodeDef], None]:
     def recipe(nd: NodeDef) -> None:
@@ -444,7 +372,7 @@ def register_family() -> None:
           ("light", "point_light", "directional_light", "spot_light")),
         *utility_entries(),
     ]
-    register(*(Entry(e.category, cached(e.recipe), e.doc, "shading", e.tags) for e in entries))
+    register(*(Entry(e.category, e.recipe, e.doc, "shading", e.tags) for e in entries))
 
 
 __all__ = ["HOOK", "PRINCIPLED_KINDS", "register_family"]
