@@ -1,7 +1,7 @@
 """A small expression language for parameter conversions: one tree, two readings.
 
 ``evaluate`` computes an Expr in Python exactly as Blender's math nodes would (safe division and power,
-component-wise vectors, broadcast floats); ``families/shading_utils.RecipeBuilder`` compiles the same tree into
+component-wise vectors, broadcast floats); ``families/shading_utils.ExprCompiler`` compiles the same tree into
 those nodes. surfaces.py writes every conversion in it, so the documented formula, the tested Python function
 and the Blender recipe are one object. Pure Python.
 """

@@ -30,7 +30,7 @@ from .. import surfaces as sf
 from ..recipe import Entry, Recipe, SocketRef, port_types, register, single
 from ..surfaces import E, I, clamp, gt, lerp, op, select
 from ..types import SHADER_SOCKET, socket_type, to_socket_value
-from .shading_utils import RecipeBuilder, utility_entries
+from .shading_utils import ExprCompiler, utility_entries
 
 HOOK = "mtlx_shading"  # per-instance scatter_mode variants (addon/imp/hooks.py)
 # Principled BSDF socket identifier -> feed kind ("c" colour, "v" vector, "f" float).
@@ -72,11 +72,11 @@ def _native(bl_idname: str, inputs: Mapping[str, tuple[str, str]], outputs: Mapp
     return recipe
 
 
-def _built(nd: NodeDef, b: RecipeBuilder, outputs: Mapping[str, Any], exact: bool, note: str) -> Recipe:
+def _built(nd: NodeDef, b: ExprCompiler, outputs: Mapping[str, Any], exact: bool, note: str) -> Recipe:
     return b.recipe(outputs, exact=exact, note=note, hook=HOOK)
 
 
-def _weighted(b: RecipeBuilder, shader: SocketRef) -> SocketRef:
+def _weighted(b: ExprCompiler, shader: SocketRef) -> SocketRef:
     """MaterialX weight: a Mix Shader between nothing and the closure."""
     key = b.node("ShaderNodeMixShader", key="weight")
     b.feed(I("weight"), key, "Fac", "f")
@@ -84,10 +84,10 @@ def _weighted(b: RecipeBuilder, shader: SocketRef) -> SocketRef:
     return (key, "Shader")
 
 
-def _closure(build: Callable[[RecipeBuilder], SocketRef], exact: bool = False, note: str = "",
+def _closure(build: Callable[[ExprCompiler], SocketRef], exact: bool = False, note: str = "",
              weighted: bool = True) -> Callable[[NodeDef], Recipe | None]:
     def recipe(nd: NodeDef) -> Recipe | None:
-        b = RecipeBuilder(port_types(nd)[0])
+        b = ExprCompiler(port_types(nd)[0])
         out = build(b)
         if weighted:
             out = _weighted(b, out)
@@ -96,7 +96,7 @@ def _closure(build: Callable[[RecipeBuilder], SocketRef], exact: bool = False, n
     return recipe
 
 
-def _feed_all(b: RecipeBuilder, key: str, feeds: Mapping[str, tuple[Any, str]]) -> None:
+def _feed_all(b: ExprCompiler, key: str, feeds: Mapping[str, tuple[Any, str]]) -> None:
     for socket, (expr, kind) in feeds.items():
         b.feed(expr, key, socket, kind)
 
@@ -114,7 +114,7 @@ def _microfacet_feeds(alpha: Any) -> dict[str, tuple[Any, str]]:
 
 
 # -- BSDFs ----------------------------------------------------------------------------------------------------
-def _oren_nayar(b: RecipeBuilder) -> SocketRef:
+def _oren_nayar(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeBsdfDiffuse", key="bsdf")
     # Blender's roughness is the Fujii/EON sigma: MaterialX's with energy_compensation; else converted.
     rough = lerp(sf.oren_nayar_classic_to_fon(I("roughness")), I("roughness"), I("energy_compensation"))
@@ -122,19 +122,19 @@ def _oren_nayar(b: RecipeBuilder) -> SocketRef:
     return (key, "BSDF")
 
 
-def _burley(b: RecipeBuilder) -> SocketRef:
+def _burley(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeBsdfDiffuse", key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Roughness": (I("roughness"), "f"), "Normal": (I("normal"), "v")})
     return (key, "BSDF")
 
 
-def _translucent(b: RecipeBuilder) -> SocketRef:
+def _translucent(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeBsdfTranslucent", key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Normal": (I("normal"), "v")})
     return (key, "BSDF")
 
 
-def _transmission_branches(b: RecipeBuilder, color: Any, ior: Any, thin_film: bool) -> None:
+def _transmission_branches(b: ExprCompiler, color: Any, ior: Any, thin_film: bool) -> None:
     """T: Refraction BSDF (no Fresnel); RT: Glass BSDF. Both isotropic: roughness is the alpha mean."""
     rough = sf.alpha_to_blender(I("roughness"))[0]
     common = {"Color": (color, "c"), "Roughness": (rough, "f"), "IOR": (ior, "f"), "Normal": (I("normal"), "v")}
@@ -146,7 +146,7 @@ def _transmission_branches(b: RecipeBuilder, color: Any, ior: Any, thin_film: bo
                              "Thin Film IOR": (I("thinfilm_ior"), "f")})
 
 
-def _dielectric(b: RecipeBuilder) -> SocketRef:
+def _dielectric(b: ExprCompiler) -> SocketRef:
     # R: a Principled BSDF with a black base is exactly a GGX dielectric specular layer with real Fresnel.
     key = b.node("ShaderNodeBsdfPrincipled", {"distribution": "MULTI_GGX"}, {"Base Color": (0.0, 0.0, 0.0, 1.0)},
                  key="R")
@@ -157,7 +157,7 @@ def _dielectric(b: RecipeBuilder) -> SocketRef:
     return (key, "BSDF")
 
 
-def _conductor(b: RecipeBuilder) -> SocketRef:
+def _conductor(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeBsdfMetallic", {"fresnel_type": "PHYSICAL_CONDUCTOR", "distribution": "MULTI_GGX"},
                  key="bsdf")
     feeds = _microfacet_feeds(I("roughness"))
@@ -169,7 +169,7 @@ def _conductor(b: RecipeBuilder) -> SocketRef:
     return (key, "BSDF")
 
 
-def _schlick(b: RecipeBuilder) -> SocketRef:
+def _schlick(b: ExprCompiler) -> SocketRef:
     # R: Metallic BSDF in F82-tint mode is MaterialX's generalized Schlick with color90 = 1, exponent 5.
     key = b.node("ShaderNodeBsdfMetallic", {"fresnel_type": "F82", "distribution": "MULTI_GGX"}, key="R")
     feeds = _microfacet_feeds(I("roughness"))
@@ -184,20 +184,20 @@ def _schlick(b: RecipeBuilder) -> SocketRef:
     return (key, "BSDF")
 
 
-def _subsurface(b: RecipeBuilder) -> SocketRef:
+def _subsurface(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeSubsurfaceScattering", {"falloff": "RANDOM_WALK"}, {"Scale": 1.0}, key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Radius": (I("radius"), "v"),
                        "Anisotropy": (I("anisotropy"), "f"), "Normal": (I("normal"), "v")})
     return (key, "BSSRDF")
 
 
-def _sheen(b: RecipeBuilder) -> SocketRef:
+def _sheen(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeBsdfSheen", {"distribution": "MICROFIBER"}, key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Roughness": (I("roughness"), "f"), "Normal": (I("normal"), "v")})
     return (key, "BSDF")
 
 
-def _hair(b: RecipeBuilder) -> SocketRef:
+def _hair(b: ExprCompiler) -> SocketRef:
     key = b.node("ShaderNodeBsdfHairPrincipled", {"model": "CHIANG", "parametrization": "ABSORPTION"},
                  {"Random Roughness": 0.0, "Coat": 0.0}, key="bsdf")
     _feed_all(b, key, {"Absorption Coefficient": (I("absorption_coefficient"), "v"), "IOR": (I("ior"), "f"),
@@ -214,7 +214,7 @@ def _view_cosine() -> Any:
     return op("dot", n, op("geo_incoming"))
 
 
-def _conical(b: RecipeBuilder) -> SocketRef:
+def _conical(b: ExprCompiler) -> SocketRef:
     theta = op("degrees", op("acos", _view_cosine()))
     inner, outer = I("inner_angle"), I("outer_angle")
     hard = 1.0 - gt(theta, inner)  # outer <= inner: no falloff
@@ -225,7 +225,7 @@ def _conical(b: RecipeBuilder) -> SocketRef:
     return (key, "Emission")
 
 
-def _schlick_edf(b: RecipeBuilder) -> SocketRef:
+def _schlick_edf(b: ExprCompiler) -> SocketRef:
     factor = I("color0") + (I("color90") - I("color0")) * (1.0 - _view_cosine()) ** I("exponent")
     key = b.node("ShaderNodeMixShader", key="edf")
     b.feed(op("dot", factor, (1 / 3, 1 / 3, 1 / 3)), key, "Fac", "f")
@@ -239,7 +239,7 @@ def _principled(model: sf.SurfaceModel) -> Callable[[NodeDef], Recipe | None]:
         ins, outs = port_types(nd)
         if list(outs.values()) != ["surfaceshader"]:
             return None
-        b = RecipeBuilder(ins)
+        b = ExprCompiler(ins)
         b.node("ShaderNodeBsdfPrincipled", {"distribution": "MULTI_GGX", "subsurface_method": "RANDOM_WALK"},
                key="bsdf")
         for socket, expr in model.targets.items():
@@ -251,7 +251,7 @@ def _principled(model: sf.SurfaceModel) -> Callable[[NodeDef], Recipe | None]:
     return recipe
 
 
-def _cutout(b: RecipeBuilder, shader: SocketRef) -> SocketRef:
+def _cutout(b: ExprCompiler, shader: SocketRef) -> SocketRef:
     """MaterialX opacity is cutout: mix with a clear Transparent BSDF (Mix Shader clamps, as MaterialX does)."""
     hole = b.node("ShaderNodeBsdfTransparent", defaults={"Color": (1.0, 1.0, 1.0, 1.0)}, key="hole")
     key = b.node("ShaderNodeMixShader", key="cutout")
@@ -260,7 +260,7 @@ def _cutout(b: RecipeBuilder, shader: SocketRef) -> SocketRef:
     return (key, "Shader")
 
 
-def _surface(b: RecipeBuilder) -> SocketRef:
+def _surface(b: ExprCompiler) -> SocketRef:
     add = b.node("ShaderNodeAddShader", key="add")
     b.feed(I("bsdf"), add, "Shader", "s")
     b.feed(I("edf"), add, "Shader_001", "s")
@@ -269,7 +269,7 @@ def _surface(b: RecipeBuilder) -> SocketRef:
     return out
 
 
-def _unlit(b: RecipeBuilder) -> SocketRef:
+def _unlit(b: ExprCompiler) -> SocketRef:
     b.node("ShaderNodeEmission", key="emission")
     b.node("ShaderNodeBsdfTransparent", key="transparency")
     add = b.node("ShaderNodeAddShader", key="add")

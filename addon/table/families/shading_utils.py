@@ -26,8 +26,9 @@ _VECTOR = {"add": "ADD", "sub": "SUBTRACT", "mul": "MULTIPLY", "div": "DIVIDE", 
 _GEOMETRY = {"geo_normal": "Normal", "geo_incoming": "Incoming", "geo_tangent": "Tangent"}
 
 
-class RecipeBuilder:
-    """Collects the nodes, internal links and input hook-ups of a multi-node recipe.
+class ExprCompiler:
+    """Compiles surface expressions (surface_exprs.Expr) into the nodes, internal links and input hook-ups of a
+    multi-node recipe. (families/math.RecipeBuilder is the other way in: wiring named sockets by hand.)
 
     ``feed(expr, key, socket, kind)`` makes an expression's value arrive at a node input; kinds are "f" (float
     socket), "v" (vector socket, 3 floats) and "c" (colour socket, RGBA). A vector is never fed to a float
@@ -156,7 +157,7 @@ def _socket_value(value: Any, kind: str) -> Any:
 
 
 def compiled(nd: NodeDef, outputs: Mapping[str, Expr], exact: bool = True, note: str = "") -> Recipe:
-    builder = RecipeBuilder(port_types(nd)[0])
+    builder = ExprCompiler(port_types(nd)[0])
     return builder.recipe(outputs, exact=exact, note=note)
 
 
