@@ -23,23 +23,35 @@ nodedef input (UV0, Pobject, Pworld, Nobject, Nworld, Tobject, Tworld, Bobject, 
 ``geompropdef`` naming one of those properties) takes the same values. Without a point, anything that varies over
 the surface raises MtlxEvalError saying so.
 
+Colour spaces and units: a color3/color4 value written on an input is converted from its active colour space
+into the document's working space (``colorspace.py``: the cmlib transform graphs, evaluated by this evaluator), and
+a float/vectorN value with a ``unit`` into the unit its reader's nodedef declares, else the scene unit, meter for
+distances (``units.py``). Nodedef defaults are used as written. A conversion MaterialX can't do either (no
+transform, an unknown unit) leaves the value as written and adds a warning to ``Evaluator.issues`` (also logged
+on the ``mtlx_core.evaluate`` logger). ``target_colorspace`` and ``target_units`` choose other targets
+(``target_colorspace="none"``: no colour management).
+
 Numbers: values are computed in Python floats (float64), while MaterialX targets compute in float32, so results
-may differ from a renderer's in the 7th significant digit. Units (``unit=``) and colour spaces (``colorspace=``)
-are not converted: values are used as written, in the working space. Texture, noise (other than cell noise),
-frame/time and derivative-based nodes are not constant-evaluable and raise MtlxEvalError naming the blocking node.
+may differ from a renderer's in the 7th significant digit. Texture, noise (other than cell noise), frame/time and
+derivative-based nodes are not constant-evaluable and raise MtlxEvalError naming the blocking node.
 """
 
 from __future__ import annotations
 
-from collections.abc import Generator
+import logging
+from collections.abc import Generator, Mapping
 from dataclasses import dataclass
 
-from .errors import MtlxError, MtlxEvalError, MtlxUsageError
+from .colorspace import ColorManager
+from .errors import Issue, MtlxError, MtlxEvalError, MtlxUsageError, Severity
 from .evaluate_ops import OPS, SELECTORS, Args, OpError
 from .library import Library
 from .model import Document, Element, Node, NodeDef, NodeGraph, Output, Port
 from .resolve import Resolver
+from .units import UnitManager
 from .values import CLOSURE_TYPES, VECTOR_SIZES, Value, parse_value
+
+_log = logging.getLogger(__name__)
 
 # Values of the standard geometric properties on the modelled surface, as functions of (u, v).
 _GEOMPROP_VALUES = {
@@ -96,9 +108,13 @@ class Evaluator:
     """Computes constant values of a document's outputs, nodes and inputs.
 
     ``library`` supplies nodedefs and implementation graphs; without one, the standard libraries are loaded.
+    ``target_colorspace`` (default: the document's working space) and ``target_units`` (unittype -> unit, default
+    ``{"distance": "meter"}``) are what values are converted into; ``issues`` collects the conversions that
+    couldn't be done.
     """
 
-    def __init__(self, doc: Document, library: Library | None = None):
+    def __init__(self, doc: Document, library: Library | None = None, *, target_colorspace: str | None = None,
+                 target_units: Mapping[str, str] | None = None):
         if library is None:
             from .library import load_library
 
@@ -112,6 +128,9 @@ class Evaluator:
             for el in d.elements("geompropdef"):
                 self._geompropdefs.setdefault(el.name, el)
         self._at: tuple[float, float] | None = None
+        self.colors = ColorManager(self.library, doc, target_colorspace)
+        self.units = UnitManager(self.library, target_units)
+        self.issues: list[Issue] = []
 
     # -- public API -------------------------------------------------------------------------------------------
     def evaluate_path(self, path: str, at: tuple[float, float] | None = None) -> Result:
@@ -221,11 +240,11 @@ class Evaluator:
             if supplied is not None:
                 return (yield ("port", supplied, frame.parent))
             if "value" in el.attrs:
-                return self._parse(el, el.type, frame)
+                return self._managed(self._parse(el, el.type, frame), el, port, frame)
             nd_input = frame.nodedef.input(el.name)
             return self._default(nd_input or el, frame.node, frame.parent)
         if kind == "value":
-            return self._parse(el, el.type or port.type, frame)
+            return self._managed(self._parse(el, el.type or port.type, frame), el, port, frame)
         # Unconnected: a node input takes its nodedef's default; a graph input or output has only its type.
         if isinstance(el, Output):
             raise self._error(el, frame, f"output '{el.name}' is connected to nothing")
@@ -248,6 +267,24 @@ class Evaluator:
             return Result(type_name, parse_value(type_name, el.attrs.get("value", "")))
         except MtlxError as exc:
             raise self._error(el, frame, f"bad {type_name} value: {exc.message}") from None
+
+    def _managed(self, result: Result, holder: Element, reader: Element, frame: _Frame | None) -> Result:
+        """A value written on an input, colour-managed and unit-converted (``holder`` has the value; ``reader`` is
+        the input that reads it, the same one or an input whose ``interfacename`` led there)."""
+        value, why = self.colors.manage(result.value, result.type, holder)
+        if why is not None:
+            self._warn(holder, frame, why, "colorspace-unsupported")
+        value, why = self.units.manage(value, result.type, holder, reader)
+        if why is not None:
+            self._warn(holder, frame, why, "unit-unsupported")
+        return result if value is result.value else Result(result.type, value)
+
+    def _warn(self, el: Element, frame: _Frame | None, message: str, code: str) -> None:
+        located = self._error(el, frame, message)
+        issue = Issue(Severity.WARNING, located.message, located.file, located.line, located.name_path, code)
+        if issue not in self.issues:  # a value read in many frames is reported once
+            self.issues.append(issue)
+            _log.warning("%s", issue)
 
     def _default(self, nd_input: Element, node: Node | None, frame: _Frame | None) -> Result:
         """A nodedef input's default: its geometric property at the surface point, else its value, else zero."""
