@@ -13,9 +13,6 @@ material, and of a small Principled material against Blender's own C++ MaterialX
    object, to .usda and to .usdc (the faster one is the baseline). Best of N, interleaved. Ratio ours / Blender
    (goal <= 1.0x).
 
-While the exporter doesn't call the native pre-pass yet (reverse_export.expand_natives, see the export
-report), its time on the same gathered trees is added to ours, so the figures hold for the exporter as it will be.
-
 Usage: python bench/export.py [--nodes 5000] [--per-graph 100] [--depth 5] [--repeat 3] [--repeat-small 25]
 """
 
@@ -23,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import inspect
 import runpy
 import statistics
 import tempfile
@@ -136,22 +132,13 @@ def main() -> int:
 
     load_bridge()
     import bpy
-    from mtlx_bridge.addon.exp import pipeline as exporter
     from mtlx_bridge.addon.exp.gather import gather
-    from mtlx_bridge.addon.exp.natives import expand_natives
     from mtlx_bridge.addon.exp.pipeline import export_materialx
     from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.library import load_library
 
-    library = load_library()  # cached on disk and in memory, as for every export after the first
-    integrated = "expand_natives" in inspect.getsource(exporter)
+    load_library()  # cached on disk and in memory, as for every export after the first
     tmp = Path(tempfile.mkdtemp(prefix="mtlx_bench_export_"))
-
-    def prepass(materials) -> float:
-        if integrated:
-            return 0.0
-        trees = gather(materials)  # the exporter gathers once; only the pass itself is added
-        return timed(lambda: expand_natives(trees, library))
 
     # 1. the nested benchmark material
     bench_import = _load("bench_import", ROOT / "bench" / "import.py")
@@ -165,7 +152,7 @@ def main() -> int:
     gathers, exports = [], []
     for i in range(args.repeat):
         gathers.append(timed(lambda: gather([nested])))
-        exports.append(timed(lambda i=i: export_materialx(tmp / f"nested_out{i}.mtlx", [nested])) + prepass([nested]))
+        exports.append(timed(lambda i=i: export_materialx(tmp / f"nested_out{i}.mtlx", [nested])))
     report = export_materialx(tmp / "nested_check.mtlx", [nested])
     best_gather, best_export = min(gathers), min(exports)
     print(f"{args.nodes} nodes in {len(spec)} graphs nested {args.depth} deep, one material (best of {args.repeat})")
@@ -185,7 +172,7 @@ def main() -> int:
            "export_animation": False}
     ours, blender = [], {"usda": [], "usdc": []}
     for i in range(args.repeat_small):  # interleaved, so every exporter sees the same machine load
-        ours.append(timed(lambda i=i: export_materialx(tmp / f"small{i}.mtlx", [small])) + prepass([small]))
+        ours.append(timed(lambda i=i: export_materialx(tmp / f"small{i}.mtlx", [small])))
         for ext, times in blender.items():
             times.append(timed(lambda ext=ext, i=i: bpy.ops.wm.usd_export(filepath=str(tmp / f"small{i}.{ext}"),
                                                                             **usd)))
@@ -193,7 +180,7 @@ def main() -> int:
     base_ext = min(blender, key=lambda e: min(blender[e]))
     best_blender = min(blender[base_ext])
     print(f"small material (Principled + image + Mapping + Math + Mix), best of {args.repeat_small}")
-    print(f"  ours (export_materialx{'' if integrated else ' + pre-pass'}): {best_ours * 1e3:8.2f} ms   "
+    print(f"  ours (export_materialx): {best_ours * 1e3:8.2f} ms   "
           f"median {statistics.median(ours) * 1e3:.2f}")
     for ext, times in blender.items():
         print(f"  Blender usd_export .{ext} + MaterialX: {min(times) * 1e3:8.2f} ms   "

@@ -1,86 +1,32 @@
-"""Gather Blender node trees into plain Python records: the first step of export (gather -> unmap -> write).
+"""Gather Blender node trees into plain records (records.py): the first step of export (gather -> natives ->
+unmap -> write, run by passes.py).
 
-The records hold no bpy handles, so unmapping them into MaterialX is pure Python and testable without Blender.
-Trees are walked with an explicit work list, so groups nested to any depth are gathered once each; a group
-used twice is gathered once and instanced twice.
+The records hold no bpy handles, so everything after this is pure Python and testable without Blender. Trees
+are walked with an explicit work list, so groups nested to any depth are gathered once each; a group used twice
+is gathered once and instanced twice. A node's RNA properties are recorded by the names the table reads
+(``table.reverse.selecting_props``): there is no list of them here to keep in step with the recipes.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Collection, Iterable
 
-# RNA properties that select what a native node computes; the reverse table matches on them.
-_SELECTING_PROPS = ("operation", "data_type", "blend_type", "interpolation_type", "mode", "convert_from",
-                    "convert_to", "vector_type", "space", "uv_map", "attribute_name", "attribute_type",
-                    "clamp_factor", "clamp_result", "use_clamp", "extension", "interpolation", "projection",
-                    "distribution", "subsurface_method", "component", "target", "factor_mode", "clamp_type",
-                    "clamp", "rotation_type", "invert", "layer_name")
+from .records import GInterfaceSocket, GNode, GSocket, GTree, Record, SocketValue, Trees
+
 _SKIP_SOCKETS = frozenset({"__extend__"})
 _VALUE_ON_OUTPUT = frozenset({"ShaderNodeValue", "ShaderNodeRGB"})  # their value is an output's default_value
 
 
-@dataclass
-class GSocket:
-    identifier: str
-    name: str
-    kind: str  # socket.type: VALUE, RGBA, VECTOR, SHADER, INT, BOOLEAN, …
-    value: Any = None  # default_value as floats / tuples, None for shaders
-    enabled: bool = True
-    links: list[tuple[str, str]] = field(default_factory=list)  # (from node name, from socket identifier)
-    # Inputs: the socket type the first link reads from; outputs: the socket type the first link feeds.
-    from_kind: str = ""
+def default_props() -> frozenset[str]:
+    """The selecting properties for the default library (what gather records when not told)."""
+    from ...mtlx_core.library import load_library
+    from ..table.reverse import selecting_props
+
+    return selecting_props(load_library())
 
 
-@dataclass
-class GNode:
-    name: str
-    bl_idname: str
-    label: str = ""
-    location: tuple[float, float] = (0.0, 0.0)
-    props: dict[str, Any] = field(default_factory=dict)
-    custom: dict[str, Any] = field(default_factory=dict)
-    inputs: list[GSocket] = field(default_factory=list)
-    outputs: list[GSocket] = field(default_factory=list)
-    group: str | None = None  # name of the gathered tree a group node instances
-    image: dict[str, Any] | None = None  # filepath and colour space of an Image Texture node
-
-    def input(self, identifier: str) -> GSocket | None:
-        return next((s for s in self.inputs if s.identifier == identifier), None)
-
-    def output(self, identifier: str) -> GSocket | None:
-        return next((s for s in self.outputs if s.identifier == identifier), None)
-
-
-@dataclass
-class GInterfaceSocket:
-    identifier: str
-    name: str
-    in_out: str
-    socket_type: str
-    default: Any = None
-
-
-@dataclass
-class GTree:
-    name: str
-    kind: str  # "group" | "material"
-    custom: dict[str, Any] = field(default_factory=dict)
-    interface: list[GInterfaceSocket] = field(default_factory=list)
-    nodes: list[GNode] = field(default_factory=list)
-
-    def node(self, name: str) -> GNode | None:
-        return next((n for n in self.nodes if n.name == name), None)
-
-    def inputs(self) -> list[GInterfaceSocket]:
-        return [s for s in self.interface if s.in_out == "INPUT"]
-
-    def outputs(self) -> list[GInterfaceSocket]:
-        return [s for s in self.interface if s.in_out == "OUTPUT"]
-
-
-def _plain(value: Any) -> Any:
+def _plain(value: object) -> SocketValue:
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
     try:
@@ -89,8 +35,8 @@ def _plain(value: Any) -> Any:
         return None
 
 
-def _custom(id_or_node) -> dict[str, Any]:
-    out: dict[str, Any] = {}
+def _custom(id_or_node) -> Record:
+    out: Record = {}
     for key in id_or_node.keys():  # noqa: SIM118 (bpy ID properties iterate only through keys())
         if key.startswith("mtlx_"):
             value = id_or_node[key]
@@ -98,9 +44,9 @@ def _custom(id_or_node) -> dict[str, Any]:
     return out
 
 
-def _gather_node(node, into: dict[int, list], out_of: dict[int, list]) -> GNode:
+def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: Iterable[str]) -> GNode:
     g = GNode(node.name, node.bl_idname, node.label, (float(node.location[0]), float(node.location[1])))
-    for prop in _SELECTING_PROPS:
+    for prop in props:
         if hasattr(node, prop):
             value = getattr(node, prop)
             g.props[prop] = value if isinstance(value, (str, bool, int, float)) else getattr(value, "name", value)
@@ -134,8 +80,11 @@ def _gather_node(node, into: dict[int, list], out_of: dict[int, list]) -> GNode:
     return g
 
 
-def gather_tree(tree, name: str, kind: str, custom: dict[str, Any]) -> tuple[GTree, list]:
-    """One tree; returns it and the node groups it instances (to gather next)."""
+def gather_tree(tree, name: str, kind: str, custom: Record, props: Collection[str] | None = None
+                ) -> tuple[GTree, list]:
+    """One tree; returns it and the node groups it instances (to gather next). ``props``: the RNA properties to
+    record (by default ``default_props()``)."""
+    props = sorted(default_props() if props is None else props)
     gt = GTree(name, kind, custom)
     if kind == "group":
         for item in tree.interface.items_tree:
@@ -155,21 +104,23 @@ def gather_tree(tree, name: str, kind: str, custom: dict[str, Any]) -> tuple[GTr
         links.sort(key=lambda lk: lk.multi_input_sort_id, reverse=True)
     children = []
     for node in tree.nodes:
-        gt.nodes.append(_gather_node(node, into, out_of))
+        gt.nodes.append(_gather_node(node, into, out_of, props))
         if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
             children.append(node.node_tree)
     return gt, children
 
 
-def gather(materials=(), groups=()) -> dict[str, GTree]:
+def gather(materials=(), groups=(), props: Collection[str] | None = None) -> Trees:
     """Gather materials and node groups, and every group they use, each once. Keys: material names prefixed
-    with ``material:``, group datablock names as they are."""
-    out: dict[str, GTree] = {}
+    with ``material:``, group datablock names as they are. ``props``: the RNA properties to record (the
+    passes give ``selecting_props`` of their library; by default the default library's)."""
+    props = sorted(default_props() if props is None else props)
+    out: Trees = {}
     work: list = []
     for mat in materials:
         if mat.node_tree is None:
             continue
-        gt, children = gather_tree(mat.node_tree, mat.name, "material", _custom(mat))
+        gt, children = gather_tree(mat.node_tree, mat.name, "material", _custom(mat), props)
         out[f"material:{mat.name}"] = gt
         work.extend(children)
     work.extend(groups)
@@ -177,7 +128,7 @@ def gather(materials=(), groups=()) -> dict[str, GTree]:
         group = work.pop()
         if group.name in out:
             continue
-        gt, children = gather_tree(group, group.name, "group", _custom(group))
+        gt, children = gather_tree(group, group.name, "group", _custom(group), props)
         out[group.name] = gt
         work.extend(children)
     return out

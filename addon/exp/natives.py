@@ -1,5 +1,5 @@
 """The export passes over whole trees and documents, around unmap (gather -> expand_natives -> unmap ->
-finish_filenames -> write).
+finish_filenames -> write); passes.py runs the first three for export and publish alike.
 
 ``expand_natives`` replaces every native node of the gathered trees by the nodes of its expansion
 (reverse.expansion), each carrying the record unmap writes as it writes imported nodes, and makes Blender's
@@ -17,24 +17,21 @@ import json
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Document, Element, Input, NodeGraph
 from ...mtlx_core.values import CLOSURE_TYPES
 from ..table.recipe import port_types
 from ..table.reverse import expansion, record
-from ..table.reverse_nodes import BLENDER_LUMA, NO_EQUIVALENT, Part, sock, val
-from ..table.types import MTLX_TYPE_OF_SOCKET
-from .gather import GNode, GSocket, GTree
+from ..table.reverse_nodes import BLENDER_LUMA, NO_EQUIVALENT, Feed, Part, sock, val
+from ..table.types import interface_type
+from .records import GInterfaceSocket, GNode, GSocket, GTree, Trees
 from .unmap import Unmapper, mtlx_name
 
 _IGNORED = frozenset({"NodeGroupInput", "NodeGroupOutput", "NodeReroute", "NodeFrame", "ShaderNodeGroup"})
 _KIND_OF_TYPE = {"float": "VALUE", "integer": "INT", "boolean": "BOOLEAN", "color3": "RGBA", "color4": "RGBA",
                  "vector2": "VECTOR", "vector3": "VECTOR", "vector4": "VECTOR"}
 _VECTORISH = frozenset({"color3", "vector3", "vector2"})
-_SOCKET_KINDS = {"NodeSocketFloat": "VALUE", "NodeSocketColor": "RGBA", "NodeSocketVector": "VECTOR",
-                 "NodeSocketInt": "INT", "NodeSocketBool": "BOOLEAN", "NodeSocketShader": "SHADER"}
 
 
 # -- the export pre-pass ----------------------------------------------------------------------------------------
@@ -45,7 +42,7 @@ class NativeExport:
     expanded: int = 0
 
 
-def expand_natives(trees: dict[str, GTree], library: Library, surface: str = "open_pbr") -> NativeExport:
+def expand_natives(trees: Trees, library: Library, surface: str = "open_pbr") -> NativeExport:
     """Replace every native node of the gathered trees by the nodes of its expansion, each carrying its record
     (unmap then writes them as it writes imported nodes), and give links whose ends have different MaterialX
     types the conversion Blender makes implicitly. Nodes with no equivalent stay, for unmap to report."""
@@ -119,7 +116,7 @@ def _expand_tree(tree: GTree, library: Library, surface: str, done: NativeExport
 
 
 def _synthesize(p: Part, names: dict[str, str], node: GNode, library: Library, types: Types,
-                kinds: dict[tuple[str, str], str], pending: list | None = None) -> GNode:
+                kinds: dict[tuple[str, str], str], pending: list[tuple[GNode, Part]] | None = None) -> GNode:
     """One part as a gathered node whose sockets are named by its MaterialX inputs and outputs."""
     nd = library.nodedefs[p.nodedef]
     ins, outs = port_types(nd)
@@ -149,12 +146,12 @@ def _set_record(g: GNode, p: Part, library: Library) -> None:
                       {s.identifier: s.identifier for s in g.outputs})
 
 
-def _convert_links(tree: GTree, trees: dict[str, GTree], library: Library, types: Types, done: NativeExport,
+def _convert_links(tree: GTree, trees: Trees, library: Library, types: Types, done: NativeExport,
                    taken: set[str]) -> None:
     native_tree = not any(k in tree.custom for k in ("mtlx_attrs", "mtlx_nodedef", "mtlx_recipe", "mtlx_placeholder",
                                                      "mtlx_document"))
     by_name = {n.name: n for n in tree.nodes}
-    unmapper: list[Any] = []
+    unmapper: list[Unmapper] = []  # made when first needed
     added: list[GNode] = []
     made: dict[tuple[tuple[str, str], str], tuple[str, str]] = {}
     for node in list(tree.nodes):
@@ -206,8 +203,8 @@ def _upstream(by_name: dict[str, GNode], link: tuple[str, str]) -> tuple[GNode |
     return src, link[1]
 
 
-def _port_type(tree: GTree, trees: dict[str, GTree], node: GNode, ident: str, side: int, types: Types,
-               library: Library, unmapper: list[Any]) -> str | None:
+def _port_type(tree: GTree, trees: Trees, node: GNode, ident: str, side: int, types: Types,
+               library: Library, unmapper: list[Unmapper]) -> str | None:
     """The MaterialX type of a node's socket (side 0: input, 1: output)."""
     if node.name in types:
         return types[node.name][side].get(ident)
@@ -227,16 +224,17 @@ def _port_type(tree: GTree, trees: dict[str, GTree], node: GNode, ident: str, si
     return None
 
 
-def _iface_type(tree: GTree, iface: list, ident: str, kind: str) -> str | None:
+def _iface_type(tree: GTree, iface: list[GInterfaceSocket], ident: str, kind: str) -> str | None:
     found = next((s for s in iface if s.identifier == ident), None)
     if found is None:
         return None
     layout = json.loads(tree.custom.get("mtlx_children") or "[]")  # an imported graph knows vector2 from vector3
     declared = next((dict(p).get("type") for k, p in layout if k == kind and dict(p).get("name") == found.name), None)
-    return declared or MTLX_TYPE_OF_SOCKET.get(_SOCKET_KINDS.get(found.socket_type, ""))
+    return declared or interface_type(found.socket_type)
 
 
-def _conversion(have: str, want: str, from_kind: str, library: Library) -> list[tuple[str, str, dict]] | None:
+def _conversion(have: str, want: str, from_kind: str, library: Library
+                ) -> list[tuple[str, str, dict[str, Feed]]] | None:
     """Nodes making Blender's implicit conversion of a link explicit: (nodedef, input fed, other inputs)."""
     if want == "float" and have in _VECTORISH:
         # A colour into a float socket is its luminance, a vector its average (Cycles' implicit conversions).

@@ -1,4 +1,5 @@
-"""The export pipeline: gather (bpy) -> unmap (table in reverse) -> optional flatten -> atomic write.
+"""The export pipeline: the passes (passes.unmap_trees: gather -> expand_natives -> unmap) -> optional flatten
+-> finish_filenames -> atomic write.
 
 An import records its source document in a text datablock (``<file> (MaterialX source)``) and names it on every
 material and node group it made. Exporting those starts from that document, so what Blender doesn't hold (node
@@ -17,22 +18,11 @@ from ...mtlx_core.library import load_library
 from ...mtlx_core.model import Document, Element, Node, Output
 from ...mtlx_core.read import read_string
 from ...mtlx_core.write import write_file
-from ..context import ExportOptions, ExportReport
-from .gather import GTree, gather
+from ..context import SOURCE_KEY, ExportContext, ExportOptions, ExportReport
+from .natives import finish_filenames
+from .passes import unmap_trees
+from .records import GTree
 from .unmap import GROUP_OUT, Unmapper, mtlx_name
-
-SOURCE_KEY = "mtlx_source"  # custom property on imported datablocks: the text datablock holding the source
-
-
-def record_source(text: str, filename: str, datablocks) -> str:
-    """Keep an imported document's source so export can give back what Blender doesn't hold; returns the name
-    of the text datablock holding it."""
-    block = bpy.data.texts.new(f"{Path(filename).name} (MaterialX source)")
-    block.from_string(text)
-    block["mtlx_filename"] = str(filename)
-    for db in datablocks:
-        db[SOURCE_KEY] = block.name
-    return block.name
 
 
 def imported_from(source: str) -> tuple[list, list]:
@@ -81,14 +71,10 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     record the datablocks share, if they share one.
     """
     options = options or ExportOptions()
-    report = ExportReport(file=str(path))
-    library = load_library(options.search_paths)
-    trees = gather(materials, node_groups)
-    from ..table.reverse import reverse_node  # the table read backwards, for nodes that never were MaterialX
-    from .natives import expand_natives, finish_filenames
-
-    natives = expand_natives(trees, library, options.surface)  # native nodes -> the MaterialX nodes they are
-    unmapper = Unmapper(trees, library, reverse=lambda n: reverse_node(n, library, options.surface))
+    ctx = ExportContext(str(path), options, load_library(options.search_paths))
+    report = ctx.report
+    passes = unmap_trees(ctx, materials, node_groups)
+    trees, unmapper, natives = passes.trees, passes.unmapper, passes.natives
     doc = _base_document([*materials, *node_groups], source)
     scratch = Document()
     placed: set[str] = set()
@@ -114,7 +100,7 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     if options.flatten:
         from ...mtlx_core.flatten import flatten_document
 
-        doc = flatten_document(doc, library)
+        doc = flatten_document(doc, ctx.library)
     finish_filenames(doc, str(path), options.texture_paths, natives.files)
     write_file(doc, path, backup=options.backup)
     return report

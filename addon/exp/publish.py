@@ -1,7 +1,8 @@
 """Publish a node group as a definition: a ``<nodedef>`` plus a functional ``<nodegraph>`` implementing it.
 
 The nodedef's interface is the group's sockets (names, types, defaults); the implementation is the group's
-contents exported as a nodegraph, nested groups included (MaterialX graphs can nest; tools that can't read
+contents exported as a nodegraph by the export's own passes (passes.py), so a native node publishes as the
+same MaterialX nodes it exports as; nested groups included (MaterialX graphs can nest; tools that can't read
 nesting get the flattened form, which PyMaterialX validates). A document using the new node instantiates the
 published group when imported: the importer builds a definition group from the implementation.
 
@@ -13,12 +14,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import load_library
 from ...mtlx_core.model import Document, Input, Output, make_element
 from ...mtlx_core.write import write_file
-from ..table.reverse import reverse_node
-from .gather import gather
-from .unmap import Unmapper
+from ..context import ExportContext, ExportOptions
+from .passes import unmap_trees
 
 _NAME_RE = re.compile(r"[^A-Za-z0-9_]")
 
@@ -31,11 +32,14 @@ def definition_names(group_name: str) -> tuple[str, str, str]:
     return base, f"ND_{base}", f"NG_{base}"
 
 
-def publish_document(group, category: str | None = None, nodegroup: str = "procedural") -> Document:
-    """The definition document for a node group: nodedef first, then its functional nodegraph."""
-    library = load_library()
-    trees = gather((), (group,))
-    unmapper = Unmapper(trees, library, reverse=lambda n: reverse_node(n, library))
+def publish_document(group, category: str | None = None, nodegroup: str = "procedural",
+                     options: ExportOptions | None = None) -> Document:
+    """The definition document for a node group: nodedef first, then its functional nodegraph. Warnings (the
+    natives' first, then unmap's) are the document's ``read_issues``."""
+    options = options or ExportOptions()
+    ctx = ExportContext(group.name, options, load_library(options.search_paths))
+    passes = unmap_trees(ctx, (), (group,))
+    trees, unmapper = passes.trees, passes.unmapper
     cat, nd_name, ng_name = definition_names(category or group.name)
     doc = Document("materialx", {"version": "1.39"})
     nodedef = make_element("nodedef", {"name": nd_name, "node": cat, "nodegroup": nodegroup}, doc)
@@ -49,6 +53,7 @@ def publish_document(group, category: str | None = None, nodegroup: str = "proce
         make_element("input", attrs, nodedef)
     for out in [c for c in graph.children if isinstance(c, Output)]:
         make_element("output", {"name": out.name, "type": out.type}, nodedef)
+    doc.read_issues += [Issue(Severity.WARNING, w) for w in passes.natives.warnings]
     for issue in unmapper.report.issues:
         doc.read_issues.append(issue)
     return doc

@@ -10,7 +10,8 @@ What came from MaterialX carries its element's attributes and the layout of its 
 values on top, so an unedited import exports the document it came from and an edited one exports the edit. A
 value that still equals what was read keeps the spelling it was read with. Nodes the importer generated (a
 constant feeding a negative colour, a geometric node feeding a default) fold back into the value or the unset
-input they stand for. Blender nodes that never were MaterialX go through the reverse table (``reverse.py``).
+input they stand for. Blender nodes that never were MaterialX come as the records the reverse table made for
+them (natives.expand_natives), or through ``reverse`` (table/reverse.py: reverse_node), as passes.py sets up.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import json
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TypeVar
 
 from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import Library
@@ -29,15 +30,17 @@ from ...mtlx_core.values import CLOSURE_TYPES, format_value, values_equal
 from ..imp.plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from ..imp.plan import LOCATION_SCALE
 from ..table.recipe import port_types, recipe_for
-from ..table.types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
-from .gather import GNode, GSocket, GTree
+from ..table.types import from_socket_value, interface_type, is_property_only
+from .records import GNode, GSocket, GTree, Record, SocketValue, Trees
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
 _CONNECTION = ("nodename", "nodegraph", "output", "interfacename", "value")
 _INVALID_NAME_RE = re.compile(r"[^A-Za-z0-9_]")
 _IGNORED = frozenset({GROUP_IN, GROUP_OUT, REROUTE, "NodeFrame"})
-_SOCKET_KINDS = {"NodeSocketFloat": "VALUE", "NodeSocketColor": "RGBA", "NodeSocketVector": "VECTOR",
-                 "NodeSocketInt": "INT", "NodeSocketBool": "BOOLEAN", "NodeSocketShader": "SHADER"}
+_T = TypeVar("_T")
+# One child of a graph or node in document order: ("input" | "output", attributes), ("node", a gathered node),
+# or ("comment" | "xml" | "ref", text) as the importer's mtlx_children layout holds them.
+LayoutItem = tuple[str, "dict[str, str] | GNode | str"]
 
 
 @dataclass
@@ -58,7 +61,8 @@ class _Ports:
     types: dict[str, str]  # port name -> mtlx type
 
 
-def _json(raw: Any, default: Any) -> Any:
+def _json(raw: str | None, default: _T) -> list | _T:
+    """A JSON list the importer stored (mtlx_attrs, mtlx_children, mtlx_unlinked), or ``default``."""
     return json.loads(raw) if raw else default
 
 
@@ -75,8 +79,7 @@ def mtlx_name(node: GNode) -> str:
 class Unmapper:
     """Turns gathered trees into elements. ``reverse`` maps a native node with no MaterialX record (or None)."""
 
-    def __init__(self, trees: dict[str, GTree], library: Library,
-                 reverse: Callable[[GNode], dict[str, Any] | None] | None = None):
+    def __init__(self, trees: Trees, library: Library, reverse: Callable[[GNode], Record | None] | None = None):
         self.trees = trees
         self.library = library
         self.reverse = reverse
@@ -139,13 +142,13 @@ class Unmapper:
         return [n for n in tree.nodes if n.bl_idname not in _IGNORED and not self.generated(n)]
 
     @staticmethod
-    def _layout(layout: list | None, tree: GTree, nodes: list[GNode]) -> list[tuple[str, Any]]:
+    def _layout(layout: list | None, tree: GTree, nodes: list[GNode]) -> list[LayoutItem]:
         """Children in the order they were read; what Blender added since comes after, inputs and outputs from
         the interface, nodes in tree order."""
         by_name = {mtlx_name(n): n for n in nodes}
         iface_in = [s.name for s in tree.inputs()]
         iface_out = [s.name for s in tree.outputs()]
-        out: list[tuple[str, Any]] = []
+        out: list[LayoutItem] = []
         seen_nodes: set[str] = set()
         seen_ports: set[tuple[str, str]] = set()
         for kind, payload in layout or []:
@@ -173,7 +176,7 @@ class Unmapper:
         attrs = dict(attrs)
         sock = next((s for s in tree.inputs() if s.name == attrs.get("name")), None)
         if sock is not None:
-            attrs.setdefault("type", MTLX_TYPE_OF_SOCKET.get(_SOCKET_KINDS.get(sock.socket_type, ""), "float"))
+            attrs.setdefault("type", interface_type(sock.socket_type) or "float")
             value, link = sock.default, None
             if instance is not None:
                 gs = instance.input(sock.identifier)
@@ -198,7 +201,7 @@ class Unmapper:
         sock = next((s for s in tree.outputs() if s.name == attrs.get("name")), None)
         out_node = next((n for n in tree.nodes if n.bl_idname == GROUP_OUT), None)
         if sock is not None:
-            attrs.setdefault("type", MTLX_TYPE_OF_SOCKET.get(_SOCKET_KINDS.get(sock.socket_type, ""), "float"))
+            attrs.setdefault("type", interface_type(sock.socket_type) or "float")
             gs = out_node.input(sock.identifier) if out_node is not None else None
             if gs is not None and gs.links:
                 _replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]))
@@ -243,7 +246,7 @@ class Unmapper:
             make_element("input", {}, el).attrs = self._input_attrs(tree, node, ports, {"name": name, "type": mtype})
         return el
 
-    def _changed(self, tree: GTree, record: dict, name: str, mtype: str, gs: GSocket) -> bool:
+    def _changed(self, tree: GTree, record: Record, name: str, mtype: str, gs: GSocket) -> bool:
         if gs.links:
             # A link from a generated default (a geometric node standing for defaultgeomprop) changes nothing.
             return bool(self.connection(tree, gs.links[0], mtype))
@@ -255,7 +258,7 @@ class Unmapper:
         _set_value(probe, mtype, gs.value)
         return probe["value"] != default.get("value")
 
-    def _ports(self, node: GNode, record: dict) -> _Ports:
+    def _ports(self, node: GNode, record: Record) -> _Ports:
         nd = self.library.nodedefs.get(record.get("mtlx_nodedef", ""))
         types: dict[str, str] = {}
         if nd is not None:
@@ -328,7 +331,7 @@ class Unmapper:
         return attrs
 
 
-def _restore(kind: str, payload: Any, parent: Element) -> None:
+def _restore(kind: str, payload: str, parent: Element) -> None:
     """A comment or an element Blender doesn't hold (token, backdrop, unknown kind), back in its place."""
     if kind == "comment":
         parent.add(Comment(payload))
@@ -366,7 +369,7 @@ def _replace_connection(attrs: dict[str, str], connection: dict[str, str]) -> No
     attrs.update(ordered)
 
 
-def _set_value(attrs: dict[str, str], mtype: str, value: Any) -> None:
+def _set_value(attrs: dict[str, str], mtype: str, value: SocketValue) -> None:
     """Write a socket value, keeping the original spelling when it still means the same number."""
     if value is None or not mtype or mtype in CLOSURE_TYPES or is_property_only(mtype):
         return
@@ -380,7 +383,7 @@ def _set_value(attrs: dict[str, str], mtype: str, value: Any) -> None:
     attrs["value"] = text
 
 
-def _is_zero(value: Any) -> bool:
+def _is_zero(value: SocketValue) -> bool:
     if value is None:
         return True
     values = value if isinstance(value, tuple) else (value,)

@@ -32,6 +32,7 @@ from ..table.families.color import FRAME_HOOK, TIME_HOOK
 from ..table.families.geometry import BLENDER_SPACE, SPACE_HOOK
 from ..table.families.math_more import TRANSFORM_HOOK
 from ..table.families.shading import HOOK as SHADING_HOOK
+from ..table.images import EXTENSIONS, INTERPOLATIONS
 from .sockets import set_socket_value
 
 
@@ -114,8 +115,6 @@ def _geomprop(node, plan_node, ctx: ImportContext) -> None:
 
 
 # -- images -----------------------------------------------------------------------------------------------------
-EXTENSIONS = {"periodic": "REPEAT", "clamp": "EXTEND", "constant": "CLIP", "mirror": "MIRROR"}
-INTERPOLATIONS = {"closest": "Closest", "linear": "Linear", "cubic": "Cubic"}
 _TILE_TOKENS = ("<UDIM>", "<UVTILE>")
 _TILE_PATTERNS = {"<UDIM>": r"\d{4}", "<UVTILE>": r"u\d+_v\d+"}
 

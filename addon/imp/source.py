@@ -12,7 +12,7 @@ from typing import Any
 
 import bpy
 
-SOURCE_KEY = "mtlx_source"  # custom property on imported datablocks: the text datablock holding the source
+from ..context import SOURCE_KEY
 
 
 def record_source(text: str, filename: str, datablocks: Iterable[Any]) -> str:

@@ -7,9 +7,9 @@ linked sockets out; the nodedef whose port types best fit its sockets wins. Node
 clamps, Vector Math Scale and Multiply Add, Mapping and Vector Rotate) have their own expansions into
 standard-library nodes.
 
-One record per node comes out of ``reverse_node``, like what the importer stores on a node (``mtlx_category``,
-``mtlx_attrs``, ``mtlx_children``, ``mtlx_socket_inputs``/``mtlx_socket_outputs``), which unmap writes as one
-element; ``expansion`` gives all the nodes, which the export pre-pass (reverse_export.expand_natives) writes.
+``expansion`` gives all the nodes a native node is, which the export passes (exp/passes.py, for export and
+publish alike) write with ``record``; ``reverse_node`` one record (like the importer's ``mtlx_*`` properties)
+for what they leave native. ``selecting_props``: the RNA properties gather records for all this.
 
 The Principled BSDF is ``open_pbr_surface`` (or ``standard_surface``): unlinked inputs become the values
 surfaces.from_principled gives, linked ones carry their link where the conversion is the identity or a
@@ -20,35 +20,75 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Input, Node, NodeDef
-from ...mtlx_core.values import CLOSURE_TYPES, format_value, parse_value, values_equal
-from ..exp.gather import GNode
+from ...mtlx_core.values import CLOSURE_TYPES, Value, format_value, parse_value, values_equal
+from ..exp.records import GNode, GSocket, Record, SocketValue
 from . import surfaces as sf
 from .recipe import Recipe, port_types, recipe_for
-from .reverse_nodes import NO_EQUIVALENT, SPECIAL, Expansion, Feed, Part, linked, part, sock, triple, val, value_of
+from .reverse_nodes import (
+    NO_EQUIVALENT,
+    PROPS_READ,
+    SPECIAL,
+    Expansion,
+    Feed,
+    Part,
+    linked,
+    part,
+    sock,
+    triple,
+    val,
+    value_of,
+)
 from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
-_INDEX: dict[int, tuple[Library, dict[str, list[tuple[NodeDef, Recipe]]]]] = {}
+# Names a gathered node holds as fields of its own (a recipe labels a node through its ``label`` property).
+_RECORD_FIELDS = frozenset(f.name for f in fields(GNode))
+
+
+@dataclass(frozen=True)
+class _Reverse:
+    """The table read backwards against one library: its one-node recipes by Blender node type, and every RNA
+    property any recipe sets."""
+
+    library: Library
+    recipes: dict[str, list[tuple[NodeDef, Recipe]]]
+    props: frozenset[str]
+
+
+# A pure function of the library (and the table): kept per library like recipe.recipe_for's recipes. What one
+# export learns about its nodes lives in its ExportContext.cache (see reverse_node's memo), not here.
+_INDEX: dict[int, _Reverse] = {}
 # Categories that compute the same as a plainer one on the same Blender node: the plainer wins a tie.
 _ROUNDABOUT = frozenset({"inside", "invert", "not", "or", "and", "blur", "dot", "convert", "constant", "plus"})
 
 
-def _index(library: Library) -> dict[str, list[tuple[NodeDef, Recipe]]]:
+def _reverse(library: Library) -> _Reverse:
     hit = _INDEX.get(id(library))
-    if hit is None or hit[0] is not library:
+    if hit is None or hit.library is not library:
         index: dict[str, list[tuple[NodeDef, Recipe]]] = {}
+        props: set[str] = set()
         for nd in library.nodedefs.values():
             try:
                 recipe = recipe_for(nd)
             except (KeyError, ValueError, TypeError):
                 continue  # an entry that can't build this variant simply doesn't map it
-            if recipe is not None and recipe.is_single:
+            if recipe is None:
+                continue
+            props.update(k for bn in recipe.nodes for k in bn.props)
+            if recipe.is_single:
                 index.setdefault(recipe.nodes[0].bl_idname, []).append((nd, recipe))
-        hit = _INDEX[id(library)] = (library, index)
-    return hit[1]
+        hit = _INDEX[id(library)] = _Reverse(library, index, frozenset(props - _RECORD_FIELDS))
+    return hit
+
+
+def selecting_props(library: Library) -> frozenset[str]:
+    """The RNA properties gather records on a node (where it has them): every one a recipe of the table sets
+    (the reverse table matches on them) and those the special mappings read (reverse_nodes.PROPS_READ)."""
+    return _reverse(library).props | PROPS_READ
 
 
 def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> float:
@@ -69,7 +109,7 @@ def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> float:
     return score
 
 
-def _same(a: Any, b: Any) -> bool:
+def _same(a: SocketValue | Value, b: SocketValue | Value) -> bool:
     xs, ys = (tuple(v) if isinstance(v, (tuple, list)) else (v,) for v in (a, b))
     n = min(len(xs), len(ys), 3)
     return all(abs(float(x) - float(y)) <= 1e-6 for x, y in zip(xs[:n], ys[:n], strict=True))
@@ -93,7 +133,7 @@ def table_expansion(node: GNode, library: Library) -> Expansion | None:
     if clamped:
         props["use_clamp"] = False
     best: tuple[float, NodeDef, Recipe] | None = None
-    for nd, recipe in _index(library).get(node.bl_idname, []):
+    for nd, recipe in _reverse(library).recipes.get(node.bl_idname, []):
         if any(props.get(k) != v for k, v in recipe.nodes[0].props.items()) or not _faithful(node, recipe):
             continue
         score = _score(node, nd, recipe)
@@ -233,7 +273,7 @@ def _material_output(node: GNode, library: Library) -> Expansion | None:
 # Principled socket -> (MaterialX inputs a link into it feeds, conversion): "" the identity, a number a
 # constant factor (multiply node), a nodedef a type conversion, None: no exact way (written as a value).
 _BASE = ("base_color", "subsurface_color", "transmission_color")  # the inverse gives all three Base Color
-_LINKS: dict[str, dict[str, tuple[tuple[str, ...], Any]]] = {
+_LINKS: dict[str, dict[str, tuple[tuple[str, ...], str | float | None]]] = {
     "open_pbr_surface": {
         "Base Color": (_BASE, ""), "Metallic": (("base_metalness",), ""),
         "Diffuse Roughness": (("base_diffuse_roughness",), ""), "Roughness": (("specular_roughness",), "rough"),
@@ -320,7 +360,7 @@ def _roughness_factor(node: GNode) -> float | None:
 
 
 def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str, model: sf.SurfaceModel,
-                       p: dict[str, Any], values: dict[str, Any]) -> list[str]:
+                       p: dict[str, SocketValue], values: dict[str, Value]) -> list[str]:
     """What won't come back on import: sockets the model has no input for, and values outside the domain
     where to_principled(from_principled(p)) == p (recomputed here with the model's own forward table)."""
     out = []
@@ -348,11 +388,11 @@ def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str
     return out
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: SocketValue | Value) -> str:
     return ", ".join(f"{float(c):.6g}" for c in (tuple(v)[:3] if isinstance(v, (tuple, list)) else (v,)))
 
 
-def _near(a: Any, b: Any) -> bool:
+def _near(a: SocketValue | Value, b: SocketValue | Value) -> bool:
     xs, ys = (tuple(v)[:3] if isinstance(v, (tuple, list)) else (v,) for v in (a, b))
     if len(xs) != len(ys):
         xs, ys = xs * (3 // len(xs)), ys * (3 // len(ys))
@@ -387,12 +427,15 @@ def _default_text(library: Library, nd: NodeDef, name: str) -> str | None:
     return port.get("value") if port is not None else None
 
 
-def record(p: Part, name: str, library: Library, socket_of, outputs: dict[str, str]) -> dict[str, Any]:
+SocketOf = Callable[[str, Feed], tuple[str, GSocket] | None]
+
+
+def record(p: Part, name: str, library: Library, socket_of: SocketOf, outputs: dict[str, str]) -> Record:
     """A node record for one part. ``socket_of(input name, feed) -> (identifier, GSocket) | None`` finds the
     socket holding a socket or part feed; unlinked sockets at the nodedef's default are left unwritten."""
     nd = library.nodedefs[p.nodedef]
     ins, outs = port_types(nd)
-    children: list[list[Any]] = []
+    children: list[list] = []  # [kind, [[attribute, value], ...]], as the importer stores mtlx_children
     sockets: dict[str, str] = {}
     for iname, feed in p.inputs.items():
         mtype = ins.get(iname)
@@ -428,20 +471,20 @@ def record(p: Part, name: str, library: Library, socket_of, outputs: dict[str, s
             "mtlx_children": json.dumps(children), "mtlx_socket_inputs": sockets, "mtlx_socket_outputs": outputs}
 
 
-_MEMO: dict[tuple[int, str], tuple[GNode, dict[str, Any] | None]] = {}
+Memo = dict[tuple[int, str], tuple[GNode, Record | None]]  # (id(node), surface) -> (node, its record)
 
 
-def reverse_node(node: GNode, library: Library, surface: str = "open_pbr") -> dict[str, Any] | None:
+def reverse_node(node: GNode, library: Library, surface: str = "open_pbr", memo: Memo | None = None
+                 ) -> Record | None:
     """A MaterialX record for a native Blender node, or None when it maps to nothing this one node can say.
 
     Only one element can come back: a part feeding the main one is written as its fallback value, or the node
-    is unsupported. The export pre-pass (reverse_export.expand_natives) writes every part."""
+    is unsupported. The export passes (exp/natives.expand_natives) write every part. ``memo`` keeps the records
+    of one export (its ExportContext.cache holds it, see exp/passes.py): unmap asks again for every link."""
     key = (id(node), surface)
-    hit = _MEMO.get(key)
-    if hit is not None and hit[0] is node:
+    hit = memo.get(key) if memo is not None else None
+    if hit is not None and hit[0] is node:  # holding the node keeps its id from being reused
         return hit[1]
-    if len(_MEMO) > 20000:
-        _MEMO.clear()
     exp = expansion(node, library, surface)
     rec = None
     main = next((p for p in exp.parts if p.key == ""), None) if exp is not None else None
@@ -454,5 +497,6 @@ def reverse_node(node: GNode, library: Library, surface: str = "open_pbr") -> di
         outputs = {m: b for b, (k, m) in exp.outputs.items() if k == ""}
         rec = record(Part("", main.nodedef, inputs), node.name, library,
                      lambda _n, f: (f.ref, node.input(f.ref)) if node.input(f.ref) is not None else None, outputs)
-    _MEMO[key] = (node, rec)
+    if memo is not None:
+        memo[key] = (node, rec)
     return rec

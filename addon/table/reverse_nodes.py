@@ -3,10 +3,10 @@ recipes can't be read backwards (a Blender node that is several MaterialX nodes,
 
 A native node becomes an Expansion: Parts (one MaterialX node each, named by its stdlib nodedef, never a made-up
 one) fed by the Blender node's sockets (their values or links), by other parts, or by fixed values, and the
-Blender outputs they stand for. A one-part expansion is a record ``reverse_node`` returns; more parts need the
-export pre-pass (reverse_export.expand_natives), which writes every part as a node of its own. Exact where the
-docstring of each mapping doesn't say otherwise (up to float rounding); what can't be exact returns None
-(reported as unsupported) or carries a warning saying where it differs:
+Blender outputs they stand for. The export passes (exp/passes.py, for export and publish alike) write every
+part as a node of its own (exp/natives.expand_natives); ``reverse_node`` gives a one-part expansion as one
+record. Exact where the docstring of each mapping doesn't say otherwise (up to float rounding); what can't be
+exact returns None (reported as unsupported) or carries a warning saying where it differs:
 
 - Mix (float, vector uniform/non-uniform, colour MIX/ADD/SUBTRACT/MULTIPLY/DIFFERENCE/SCREEN/OVERLAY/DARKEN/
   LIGHTEN/DIVIDE) -> mix / plus / minus / difference / screen / overlay, or mix(op(A, B), A) for the
@@ -36,19 +36,21 @@ docstring of each mapping doesn't say otherwise (up to float rounding); what can
 - Normal Map (tangent space, active UV map) -> normalmap; Blender blends by Strength where MaterialX scales
   x and y (the same at Strength 1). Bump -> bump (scale = 16 x Distance, the importer's mapping read back;
   approximate as that is). Displacement (object space) -> displacement of (Height - Midlevel).
-- Image Texture -> image: file (absolute here; reverse_export.finish_filenames makes it relative and factors
-  ``fileprefix``), colour space, address mode from extension, filtertype from interpolation; color3, or vector3
-  for Non-Color data feeding vectors; Alpha -> extract(image color4, 3). Box projection: not exported.
+- Image Texture -> image: file (absolute here; exp/natives.finish_filenames makes it relative and factors
+  ``fileprefix``), colour space, address mode from extension, filtertype from interpolation (table/images.py);
+  color3, or vector3 for Non-Color data feeding vectors; Alpha -> extract(image color4, 3). Box projection: not
+  exported.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
-from ..exp.gather import GNode
+from ...mtlx_core.values import Value
+from ..exp.records import GNode, SocketValue
 from .colorspaces import MATERIALX_TO_BLENDER, NON_COLOR
+from .images import address_mode, filtertype
 
 # Blender 5.0's colour -> float weights (RGB to BW, and colour links into float sockets), measured in Cycles
 # with the default OCIO config: the Linear Rec.709 luma of that config, not MaterialX's ACEScg default.
@@ -58,8 +60,14 @@ BLENDER_TO_MATERIALX: dict[str, str] = {}
 for _mx, _bl in MATERIALX_TO_BLENDER.items():
     if _bl != NON_COLOR:
         BLENDER_TO_MATERIALX.setdefault(_bl, _mx)
-EXTENSIONS = {"REPEAT": "periodic", "EXTEND": "clamp", "CLIP": "constant", "MIRROR": "mirror"}
-FILTERS = {"Linear": "linear", "Closest": "closest", "Cubic": "cubic", "Smart": "cubic"}
+# RNA properties the mappings here and in reverse.py read (node.props), beyond those the table's recipes set:
+# gather records the union of both (reverse.selecting_props), so no third list names them.
+PROPS_READ = frozenset({
+    "operation", "use_clamp", "vector_type", "rotation_type", "invert", "distribution",  # reverse.py
+    "data_type", "factor_mode", "clamp_factor", "blend_type", "clamp_result", "interpolation_type", "clamp",
+    "clamp_type", "mode", "uv_map", "layer_name", "convert_from", "convert_to", "space",
+    "extension", "interpolation", "projection",  # Image Texture: no recipe sets them (the image hook does)
+})
 
 
 @dataclass(frozen=True)
@@ -70,7 +78,7 @@ class Feed:
     kind: str
     ref: str = ""
     output: str = "out"
-    value: Any = None
+    value: Value | None = None
     attrs: tuple[tuple[str, str], ...] = ()
 
 
@@ -78,13 +86,13 @@ def sock(identifier: str) -> Feed:
     return Feed("socket", identifier)
 
 
-def part(key: str, output: str = "out", fallback: Any = None) -> Feed:
+def part(key: str, output: str = "out", fallback: Value | None = None) -> Feed:
     """Another part's output; ``fallback`` is the value ``reverse_node`` writes instead when it can only
     write one node (see reverse.py)."""
     return Feed("part", key, output, fallback)
 
 
-def val(value: Any, **attrs: str) -> Feed:
+def val(value: Value, **attrs: str) -> Feed:
     return Feed("value", value=value, attrs=tuple(attrs.items()))
 
 
@@ -102,7 +110,7 @@ class Expansion:
     warnings: list[str] = field(default_factory=list)
 
 
-def value_of(node: GNode, ident: str, default: Any = None) -> Any:
+def value_of(node: GNode, ident: str, default: SocketValue = None) -> SocketValue:
     s = node.input(ident)
     return s.value if s is not None and s.value is not None else default
 
@@ -136,7 +144,7 @@ def _ordered(node: GNode, low: str, high: str, what: str, warnings: list[str]) -
         warnings.append(f"{what}: {low} > {high}, which MaterialX handles differently")
 
 
-def triple(v: Any) -> tuple:
+def triple(v: SocketValue) -> tuple:
     return tuple(v[:3]) if isinstance(v, tuple) else (v,)
 
 
@@ -429,9 +437,9 @@ def _image(node: GNode) -> Expansion | None:
     inputs: dict[str, Feed] = {"file": val(path, **attrs)}
     if linked(node, "Vector"):
         inputs["texcoord"] = sock("Vector")
-    extension = EXTENSIONS.get(node.props.get("extension", "REPEAT"), "periodic")
+    extension = address_mode(str(node.props.get("extension", "REPEAT")))
     inputs.update({"uaddressmode": val(extension), "vaddressmode": val(extension),
-                   "filtertype": val(FILTERS.get(node.props.get("interpolation", "Linear"), "linear"))})
+                   "filtertype": val(filtertype(str(node.props.get("interpolation", "Linear"))))})
     if node.props.get("projection", "FLAT") != "FLAT":
         warnings.append(f"image projection {node.props['projection']} is not exported (MaterialX images are flat)")
     alpha = node.output("Alpha")

@@ -8,6 +8,8 @@ color4/vector4 keep their 4th component only as a value (custom property), since
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from ...mtlx_core.values import CLOSURE_TYPES, STRING_TYPES, Value
 
 SOCKET_TYPES: dict[str, str] = {
@@ -30,6 +32,20 @@ MTLX_TYPE_OF_SOCKET: dict[str, str] = {
     "VECTOR": "vector3",
     "SHADER": "surfaceshader",
 }
+# Interface socket type (a group's sockets) -> the socket kind (socket.type) its sockets have.
+SOCKET_KINDS: dict[str, str] = {
+    "NodeSocketFloat": "VALUE",
+    "NodeSocketColor": "RGBA",
+    "NodeSocketVector": "VECTOR",
+    "NodeSocketInt": "INT",
+    "NodeSocketBool": "BOOLEAN",
+    "NodeSocketShader": "SHADER",
+}
+
+
+def interface_type(socket_type: str) -> str | None:
+    """The MaterialX type a group interface socket reads back as on export (None: a type it can't be)."""
+    return MTLX_TYPE_OF_SOCKET.get(SOCKET_KINDS.get(socket_type, ""))
 
 
 def socket_type(mtlx_type: str) -> str | None:
@@ -63,7 +79,7 @@ def to_socket_value(mtlx_type: str, value: Value) -> Value:
     return value
 
 
-def from_socket_value(mtlx_type: str, value) -> Value:
+def from_socket_value(mtlx_type: str, value: float | int | bool | Sequence[float]) -> Value:
     """A socket default_value back as a MaterialX value of the given type."""
     if mtlx_type == "color3":
         return tuple(float(v) for v in tuple(value)[:3])

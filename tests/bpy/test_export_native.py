@@ -505,7 +505,7 @@ def test_reverse_node_alone_gives_one_record():
     mtlx_socket_inputs, converted ones written as their values."""
     import json
 
-    from mtlx_bridge.addon.exp.gather import GNode, GSocket
+    from mtlx_bridge.addon.exp.records import GNode, GSocket
     from mtlx_bridge.addon.table.reverse import reverse_node
     from mtlx_bridge.mtlx_core.library import load_library
 

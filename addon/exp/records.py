@@ -1,0 +1,79 @@
+"""The plain records export works on: Blender node trees as Python data, with no bpy handles.
+
+``gather`` fills them from Blender; everything after it (the table read backwards, natives, unmap) reads only
+these, so it is pure Python and testable without Blender. This module imports nothing of bpy or the core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+# A socket value as gathered: a float, int or bool, a tuple of floats (colours, vectors), a string, or None.
+SocketValue = float | int | bool | str | tuple[float, ...] | None
+Link = tuple[str, str]  # (from node name, from socket identifier)
+# What a node's record holds (the importer's custom properties, or what the reverse table makes): mtlx_category,
+# mtlx_nodedef, mtlx_attrs and mtlx_children (JSON text), mtlx_socket_inputs / mtlx_socket_outputs (dicts).
+Record = dict[str, Any]
+
+
+@dataclass
+class GSocket:
+    identifier: str
+    name: str
+    kind: str  # socket.type: VALUE, RGBA, VECTOR, SHADER, INT, BOOLEAN, …
+    value: SocketValue = None  # default_value as floats / tuples, None for shaders
+    enabled: bool = True
+    links: list[Link] = field(default_factory=list)
+    # Inputs: the socket type the first link reads from; outputs: the socket type the first link feeds.
+    from_kind: str = ""
+
+
+@dataclass
+class GNode:
+    name: str
+    bl_idname: str
+    label: str = ""
+    location: tuple[float, float] = (0.0, 0.0)
+    props: dict[str, str | bool | int | float] = field(default_factory=dict)  # selecting RNA properties
+    custom: Record = field(default_factory=dict)  # the node's mtlx_* custom properties
+    inputs: list[GSocket] = field(default_factory=list)
+    outputs: list[GSocket] = field(default_factory=list)
+    group: str | None = None  # name of the gathered tree a group node instances
+    image: dict[str, str] | None = None  # filepath, abspath, colorspace and source of an Image Texture's image
+
+    def input(self, identifier: str) -> GSocket | None:
+        return next((s for s in self.inputs if s.identifier == identifier), None)
+
+    def output(self, identifier: str) -> GSocket | None:
+        return next((s for s in self.outputs if s.identifier == identifier), None)
+
+
+@dataclass
+class GInterfaceSocket:
+    identifier: str
+    name: str
+    in_out: str  # "INPUT" | "OUTPUT"
+    socket_type: str  # NodeSocketFloat, NodeSocketColor, …
+    default: SocketValue = None
+
+
+@dataclass
+class GTree:
+    name: str
+    kind: str  # "group" | "material"
+    custom: Record = field(default_factory=dict)
+    interface: list[GInterfaceSocket] = field(default_factory=list)
+    nodes: list[GNode] = field(default_factory=list)
+
+    def node(self, name: str) -> GNode | None:
+        return next((n for n in self.nodes if n.name == name), None)
+
+    def inputs(self) -> list[GInterfaceSocket]:
+        return [s for s in self.interface if s.in_out == "INPUT"]
+
+    def outputs(self) -> list[GInterfaceSocket]:
+        return [s for s in self.interface if s.in_out == "OUTPUT"]
+
+
+Trees = dict[str, GTree]  # gathered trees: material trees keyed "material:<name>", groups by datablock name
