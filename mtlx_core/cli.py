@@ -1,4 +1,4 @@
-"""``python -m mtlx_core``: validate, format, info, eval and flatten MaterialX documents.
+"""``python -m mtlx_core``: validate, format, info, eval, flatten and upgrade MaterialX documents.
 
 Exit codes: 0 clean, 1 a document has errors (or a value can't be computed), 2 usage errors or unreadable files.
 Bad input never produces a traceback: every expected failure is an MtlxError printed as
@@ -64,12 +64,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="OUT", help="output file, or - for stdout")
     p.add_argument("--expand-definitions", action="store_true", help="also inline functional nodegraphs")
     common(p)
+
+    p = sub.add_parser("upgrade", help="upgrade an older document to MaterialX 1.39; one line per change")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help="output file, or - for stdout")
+    common(p)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    handler = {"validate": _validate, "format": _format, "info": _info, "eval": _eval, "flatten": _flatten}
+    handler = {"validate": _validate, "format": _format, "info": _info, "eval": _eval, "flatten": _flatten,
+               "upgrade": _upgrade}
     try:
         return handler[args.command](args)
     except MtlxUsageError as exc:
@@ -253,4 +259,17 @@ def _flatten(args: argparse.Namespace) -> int:
     _warn_read_issues(doc)
     flat = flatten_document(doc, _library(args), expand_definitions=args.expand_definitions)
     _emit(to_string(flat), args.output)
+    return EXIT_OK
+
+
+def _upgrade(args: argparse.Namespace) -> int:
+    from .upgrade import upgrade_document
+
+    doc = _read(args.file, args)
+    _warn_read_issues(doc)
+    # The library only resolves legacy shaderrefs; without --search-path it is loaded only if one needs it.
+    library = _library(args) if args.search_path else None
+    for issue in upgrade_document(doc, library):
+        print(issue, file=sys.stderr)
+    _emit(to_string(doc), args.output)
     return EXIT_OK
