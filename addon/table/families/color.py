@@ -25,7 +25,7 @@ from types import MappingProxyType
 from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, port_types, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, port_types, register, single
 
 FAMILY = "color"
 VECTORS = frozenset({"color3", "vector2", "vector3"})  # what a Cycles vector/colour link carries exactly
@@ -43,18 +43,13 @@ def _ref(text: str) -> tuple[str, str]:
     return key, socket
 
 
-def bnode(key: str, bl_idname: str, props: Mapping[str, Any] | None = None,
-          defaults: Mapping[str, Any] | None = None) -> BNode:
-    return BNode(key, bl_idname, _ro(props), _ro(defaults))
-
-
 def math(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
     """A Math node; clamping off, since MaterialX never clamps implicitly."""
-    return bnode(key, "ShaderNodeMath", {"operation": op, "use_clamp": False}, defaults)
+    return bnode(key, "ShaderNodeMath", defaults, operation=op, use_clamp=False)
 
 
 def vmath(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
-    return bnode(key, "ShaderNodeVectorMath", {"operation": op}, defaults)
+    return bnode(key, "ShaderNodeVectorMath", defaults, operation=op)
 
 
 def mix(key: str, data_type: str, blend: str = "MIX", defaults: Mapping[str, Any] | None = None) -> BNode:
@@ -62,7 +57,7 @@ def mix(key: str, data_type: str, blend: str = "MIX", defaults: Mapping[str, Any
     props: dict[str, Any] = {"data_type": data_type, "clamp_factor": False}
     if data_type == "RGBA":
         props.update(blend_type=blend, clamp_result=False)
-    return bnode(key, "ShaderNodeMix", props, defaults)
+    return bnode(key, "ShaderNodeMix", defaults, **props)
 
 
 def recipe(nodes: Iterable[BNode], inputs: Mapping[str, Iterable[str]], outputs: Mapping[str, str],
@@ -133,8 +128,8 @@ def _remap(nd: NodeDef) -> Recipe | None:
 _SMOOTHSTEP_FLOAT = recipe(
     nodes=[
         math("lo", "MINIMUM"),
-        bnode("mr", "ShaderNodeMapRange", {"data_type": "FLOAT", "interpolation_type": "SMOOTHSTEP", "clamp": False},
-              {"To Min": 0.0, "To Max": 1.0}),
+        bnode("mr", "ShaderNodeMapRange", {"To Min": 0.0, "To Max": 1.0}, data_type="FLOAT",
+              interpolation_type="SMOOTHSTEP", clamp=False),
         math("lt", "LESS_THAN"),
         math("ge", "SUBTRACT", {"Value": 1.0}),
         math("out", "MAXIMUM"),
@@ -154,12 +149,12 @@ _LUMINANCE = single("ShaderNodeVectorMath", {"in": "Vector", "lumacoeffs": "Vect
 # so the hue goes through FRACT and the saturation is zeroed below the threshold before the conversion.
 _HSVTORGB = recipe(
     nodes=[
-        bnode("sep", "ShaderNodeSeparateColor", {"mode": "RGB"}),
+        bnode("sep", "ShaderNodeSeparateColor", mode="RGB"),
         math("hue", "FRACT"),
         math("grey", "LESS_THAN", {"Value_001": 0.0001}),
         math("keep", "SUBTRACT", {"Value": 1.0}),
         math("sat", "MULTIPLY"),
-        bnode("rgb", "ShaderNodeCombineColor", {"mode": "HSV"}),
+        bnode("rgb", "ShaderNodeCombineColor", mode="HSV"),
     ],
     inputs={"in": ["sep.Color"]},
     outputs={"out": "rgb.Color"},
@@ -173,11 +168,11 @@ _HSVTORGB = recipe(
 # there (factor max > 0 is exactly 0 or 1). v is the max in both.
 _RGBTOHSV = recipe(
     nodes=[
-        bnode("hsv", "ShaderNodeSeparateColor", {"mode": "HSV"}),
+        bnode("hsv", "ShaderNodeSeparateColor", mode="HSV"),
         math("pos", "GREATER_THAN", {"Value_001": 0.0}),
         math("h", "MULTIPLY"),
         math("s", "MULTIPLY"),
-        bnode("out", "ShaderNodeCombineColor", {"mode": "RGB"}),
+        bnode("out", "ShaderNodeCombineColor", mode="RGB"),
     ],
     inputs={"in": ["hsv.Color"]},
     outputs={"out": "out.Color"},
@@ -307,8 +302,7 @@ def _srgb_decode() -> tuple[list[BNode], list[str], list[tuple[str, str]], str]:
              vmath("pw", "POWER", {"Vector_001": (2.4,) * 3}), vmath("d", "SUBTRACT", {"Vector_001": (0.04045,) * 3}),
              vmath("sg", "SIGN"), vmath("k", "MULTIPLY_ADD", {"Vector_001": (0.5,) * 3, "Vector_002": (0.5,) * 3}),
              vmath("above", "FLOOR"),
-             bnode("sel", "ShaderNodeMix", {"data_type": "VECTOR", "factor_mode": "NON_UNIFORM",
-                                            "clamp_factor": False})]
+             bnode("sel", "ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)]
     links = [("bias.Vector", "pos.Vector"), ("pos.Vector", "sc.Vector"), ("sc.Vector", "pw.Vector"),
              ("d.Vector", "sg.Vector"), ("sg.Vector", "k.Vector"), ("k.Vector", "above.Vector"),
              ("lin.Vector", "sel.A_Vector"), ("pw.Vector", "sel.B_Vector"), ("above.Vector", "sel.Factor_Vector")]
