@@ -1,7 +1,8 @@
 """Preview and measurement renders of imported data.
 
-A material renders on a lit sphere. A bare nodegraph renders on the exact-colour plane: its output feeds an
-Emission shader, so the EXR pixel is the graph's value (that is how tests compare Blender with `mtlx_core eval`).
+A material renders on the preview ball (a UV-mapped sphere, pole up, lit: render.setup_preview_scene). A bare
+nodegraph renders on the exact-colour plane: its output feeds an Emission shader, so the EXR pixel is the graph's
+value (that is how tests compare Blender with `mtlx_core eval`).
 """
 
 from __future__ import annotations
@@ -11,7 +12,15 @@ from pathlib import Path
 import bpy
 
 from ..context import DOCUMENT_KEY, is_top_level
-from .render import RenderResult, emission_material, render, setup_recipe_scene
+from .render import (
+    PREVIEW_SAMPLES,
+    PREVIEW_SIZE,
+    RenderResult,
+    emission_material,
+    render,
+    setup_preview_scene,
+    setup_recipe_scene,
+)
 
 
 def group_output_material(group, output_name: str | None = None):
@@ -35,20 +44,24 @@ def render_group_output(group, output_name: str | None = None, size: int = 32, p
     return render(scene, path)
 
 
-def render_preview(result, path: str) -> str:
-    """Render what an import built: its first material on a sphere, else its first graph on a plane."""
+def render_preview(result, path: str, size: int = PREVIEW_SIZE, samples: int = PREVIEW_SAMPLES) -> str:
+    """Render what an import built: its first material on the preview ball (render.setup_preview_scene: a
+    UV-mapped sphere, pole up, lit by a grey gradient and a key light, in front of a dark backdrop), else its
+    first graph on the exact-colour plane. A .png is display-referred (8 bit, AgX), anything else a linear
+    EXR. Deterministic: same import, same size and samples, same pixels."""
     target = Path(path).resolve()
     if result.materials:
         mat = next(iter(result.materials.values()))
-        scene = setup_recipe_scene(mat, size=256, samples=32, shape="SPHERE")
+        scene = setup_preview_scene(mat, size=size, samples=samples)
     else:
         graphs = [g for k, g in result.groups.items() if is_top_level(k) and k != DOCUMENT_KEY]
         if not graphs:
             raise ValueError("nothing to render: the document has no material and no nodegraph")
-        scene = setup_recipe_scene(group_output_material(graphs[-1]), size=64)
+        scene = setup_recipe_scene(group_output_material(graphs[-1]), size=min(size, 64))
     if target.suffix.lower() == ".png":
         scene.render.image_settings.file_format = "PNG"
         scene.render.image_settings.color_depth = "8"
+        scene.render.image_settings.color_mode = "RGBA" if scene.render.film_transparent else "RGB"
         scene.render.filepath = str(target)
         bpy.ops.render.render(write_still=True, scene=scene.name)
     else:
