@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Document, Element, Input, NodeGraph
 from ...mtlx_core.values import CLOSURE_TYPES
+from ..context import is_shared_group
 from ..table.recipe import port_types
 from ..table.reverse import expansion, record
 from ..table.reverse_nodes import BLENDER_LUMA, NO_EQUIVALENT, Feed, Part, sock, val
@@ -50,6 +51,10 @@ def expand_natives(trees: Trees, library: Library, surface: str = "open_pbr") ->
     # Material trees share the document scope: their new nodes must not take each other's names either.
     scope = {t.name for t in trees.values() if t.kind == "material"}
     for tree in trees.values():
+        if is_shared_group(tree.name):
+            # The importer's recipe and definition groups: the node instancing one is written back as its own
+            # MaterialX element, never from the group's contents, so expanding them would only warn falsely.
+            continue
         taken = scope if tree.kind == "material" else {s.name for s in tree.interface}
         taken |= {mtlx_name(n) for n in tree.nodes if not _is_native(n)}
         types = _expand_tree(tree, library, surface, done, taken)
