@@ -63,7 +63,8 @@ def cycles_osl():
     import bpy
 
     local = Path(bpy.utils.resource_path("LOCAL"))
-    for folder in (local / "python" / "lib" / "python3.11" / "site-packages", local / "scripts" / "addons_core"):
+    python = "python{}.{}".format(*sys.version_info[:2])  # Blender's own Python: 3.11 in 4.5/5.0, 3.13 in 5.3
+    for folder in (local / "python" / "lib" / python / "site-packages", local / "scripts" / "addons_core"):
         if str(folder) not in sys.path:
             sys.path.append(str(folder))
     import cycles.osl

@@ -47,6 +47,9 @@ def candidate_roots(search_paths: Sequence[str | os.PathLike] = ()) -> list[Path
     roots: list[Path] = [Path(p) for p in search_paths]
     env = os.environ.get("MATERIALX_SEARCH_PATH", "")
     roots += [Path(p) for p in env.split(os.pathsep) if p]
+    # The extension's own copy (MaterialX 1.39.5, bundled by addon/build.py beside the package root) comes before
+    # Blender's, which differs per release (1.39.2 in 4.5, 1.39.3 in 5.0, 1.39.4 in 5.3).
+    roots.append(Path(__file__).resolve().parent.parent / "mtlx_libraries")
     bpy_dir = _module_dir("bpy")
     if bpy_dir is not None:
         roots.append(bpy_dir / "lib" / "materialx" / "libraries")

@@ -359,6 +359,15 @@ def _roughness_factor(node: GNode) -> float | None:
     return r_eff
 
 
+# Principled inputs only some Blenders have (5.3 adds these), with the values at which they change nothing: they
+# are not reported as lost there. The Abbe number (default 20) means nothing while the dispersion scale is 0.
+_PRINCIPLED_INERT: dict[str, Callable[[dict[str, SocketValue]], bool]] = {
+    "Thin Wall": lambda v: not v.get("Thin Wall"),
+    "Transmission Dispersion Scale": lambda v: not v.get("Transmission Dispersion Scale"),
+    "Transmission Dispersion Abbe Number": lambda v: not v.get("Transmission Dispersion Scale"),
+}
+
+
 def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str, model: sf.SurfaceModel,
                        p: dict[str, SocketValue], values: dict[str, Value]) -> list[str]:
     """What won't come back on import: sockets the model has no input for, and values outside the domain
@@ -376,10 +385,14 @@ def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str
                 continue
     inputs, memo = {**defaults, **values}, {}  # sf.to_principled, with one memo shared by all the targets
     back = {k: v for k, e in model.targets.items() if (v := sf.evaluate(e, inputs, memo)) is not None}
+    own = {s.identifier: s.value for s in node.inputs if not s.links}
     for s in node.inputs:
         if not s.enabled or s.value is None or s.identifier in ("Normal", "Tangent", "Coat Normal"):
             continue
         if s.identifier not in model.targets:
+            inert = _PRINCIPLED_INERT.get(s.identifier)
+            if not s.links and inert is not None and inert(own):
+                continue
             if s.links or any(abs(float(c)) > 1e-9 for c in (s.value if isinstance(s.value, tuple) else (s.value,))):
                 out.append(f"Principled '{s.identifier}' has no {category} input: not exported")
         elif not s.links and s.identifier in back and not _near(back[s.identifier], s.value):

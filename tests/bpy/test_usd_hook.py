@@ -27,7 +27,8 @@ def hook():
     Blender on USD import/export, so it must not outlive these tests)."""
     import bpy
 
-    site = f"{bpy.utils.system_resource('PYTHON')}/lib/python3.11/site-packages"
+    python = "python{}.{}".format(*sys.version_info[:2])  # Blender's own Python: 3.11 in 4.5/5.0, 3.13 in 5.3
+    site = f"{bpy.utils.system_resource('PYTHON')}/lib/{python}/site-packages"
     if site not in sys.path:
         sys.path.append(site)  # appended: the venv's own MaterialX package keeps precedence
     pytest.importorskip("pxr.Usd")
