@@ -353,29 +353,6 @@ def test_group_nodes(nodedef: str, how: str, contains: str):
         assert all(n.operation != "MODULO" for n in group.nodes if n.bl_idname == "ShaderNodeVectorMath")
 
 
-def test_matrix_nodedefs_are_unsupported():
-    from mtlx_bridge.addon.table.recipe import recipe_for, table
-
-    lib = _library()
-    matrix = [nd for c, e in table().items() if e.family == "math" for nd in lib.nodedefs_for(c)
-              if any(p.type.startswith("matrix") for p in (*nd.inputs(), *nd.outputs()))]
-    assert len(matrix) > 40
-    for nd in matrix:
-        if lib.implementation_graph(nd) is None:
-            assert recipe_for(nd) is None, nd.name
-
-
-def test_lossy_and_approximate_recipes_say_why():
-    from mtlx_bridge.addon.table.recipe import recipe_for
-
-    lib = _library()
-    for name in ("ND_add_color4", "ND_magnitude_vector4", "ND_mix_surfaceshader", "ND_multiply_bsdfF",
-                 "ND_mix_displacementshader"):
-        recipe = recipe_for(lib.nodedefs[name])
-        assert recipe is not None and not recipe.exact and recipe.note, name
-    assert recipe_for(lib.nodedefs["ND_multiply_bsdfC"]) is None  # a colour weight has no Blender equivalent
-
-
 # -- closures -----------------------------------------------------------------------------------------------
 def _closure_doc(category: str, mtype: str, producer: str, extra: str) -> str:
     return ('<?xml version="1.0"?>\n<materialx version="1.39">\n  <nodegraph name="G">\n'

@@ -8,8 +8,6 @@ look at the same definitions; the samples and the CLI use the default library se
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -20,7 +18,7 @@ from mtlx_core.evaluate import Evaluator, Result
 from mtlx_core.library import load_library
 from mtlx_core.read import read_file, read_string
 from mtlx_core.values import VECTOR_SIZES, parse_value
-from tests.conftest import DATA, ROOT, SAMPLES
+from tests.conftest import DATA, SAMPLES
 
 mx = pytest.importorskip("MaterialX")
 MX_LIBRARIES = Path(mx.__file__).parent / "libraries"
@@ -368,6 +366,7 @@ def test_graph_implementations_match_materialx(stdlib):
 
 
 @pytest.mark.oracle
+@pytest.mark.slow  # a sweep over the whole stdlib
 def test_every_stdlib_nodedef_evaluates_or_says_why(stdlib):
     """A bare instance of each value-typed stdlib nodedef, all inputs at the defaults PyMaterialX lists, at a
     surface point: it evaluates to its output type, or raises MtlxEvalError for a documented reason."""
@@ -564,12 +563,14 @@ def _nested_chain(depth: int) -> str:
     return "".join(opening) + "".join(closing)
 
 
+@pytest.mark.slow
 def test_five_thousand_nested_levels(stdlib):
     doc = document(_nested_chain(5000))
     assert doc.descendant("/".join(f"g{i}" for i in range(5000)) + "/a") is not None
     assert Evaluator(doc, stdlib).evaluate_path("g0/o") == Result("float", 5000.5)
 
 
+@pytest.mark.slow
 def test_long_chain_of_nodes(stdlib):
     chain = [node("constant", "float", ("value", "float", "0"), name="c0")]
     chain += [f'<add name="c{i}" type="float"><input name="in1" type="float" nodename="c{i - 1}" />'
@@ -609,24 +610,25 @@ def test_shared_nodes_are_computed_once(stdlib, monkeypatch):
 
 
 # -- the command line ------------------------------------------------------------------------------------------
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mtlx_core", "eval", *args], cwd=ROOT, capture_output=True,
-                          text=True, check=False)
+@pytest.fixture
+def _cli(mtlx_core_cli):
+    """``python -m mtlx_core eval ARGS``, in this process and (slow) in a real one."""
+    return lambda *args: mtlx_core_cli("eval", *args)
 
 
-def test_cli_eval_prints_the_value():
+def test_cli_eval_prints_the_value(_cli):
     proc = _cli("samples/nested_seed.mtlx", "parentNG/parentNGOutput")
     assert (proc.returncode, proc.stdout) == (0, "0.2, 1, 0.2\n"), proc.stderr
 
 
-def test_cli_eval_image_fails_naming_the_node():
+def test_cli_eval_image_fails_naming_the_node(_cli):
     proc = _cli("samples/nested_inherited_image.mtlx", "textureNG/out")
     assert proc.returncode == 1 and proc.stdout == ""
     assert "nested_inherited_image.mtlx:8" in proc.stderr and "textureNG/plainNG/img" in proc.stderr
     assert "Traceback" not in proc.stderr
 
 
-def test_cli_eval_at_a_point():
+def test_cli_eval_at_a_point(_cli):
     data = str(EVAL_DATA / "surface_at.mtlx")
     assert _cli(data, "rampNG/out", "--at", "0.25,0.5").stdout == "1.5\n"
     assert _cli(data, "rampNG/placed", "--at", "0.25,0.5").stdout == "0, 0.5\n"
@@ -635,6 +637,6 @@ def test_cli_eval_at_a_point():
     assert missing.returncode == 1 and "--at" in missing.stderr and "rampNG/ramp" in missing.stderr
 
 
-def test_cli_eval_multi_output_path():
+def test_cli_eval_multi_output_path(_cli):
     proc = _cli(str(EVAL_DATA / "functional.mtlx"), "sp/inverse")
     assert (proc.returncode, proc.stdout) == (0, "0.9, 0.8, 0.7\n"), proc.stderr

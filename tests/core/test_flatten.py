@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -194,6 +192,7 @@ def _deep_document(levels: int) -> str:
     return "".join(parts)
 
 
+@pytest.mark.slow
 def test_five_thousand_levels_flatten_without_recursion():
     doc = read_string(_deep_document(DEEP_LEVELS))
     flat = flatten_document(doc)
@@ -261,18 +260,17 @@ def test_expand_definitions_stops_on_a_recursive_definition(library):
 # -- command line -----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize(("name", "options"), [("samples/nested_seed.mtlx", []),
                                                ("tests/data/flatten/local_definition.mtlx", ["--expand-definitions"])])
-def test_cli_flatten_writes_the_flattened_document(tmp_path: Path, library, name: str, options: list[str]):
+def test_cli_flatten_writes_the_flattened_document(tmp_path: Path, library, name: str, options: list[str],
+                                                   mtlx_core_cli):
     out = tmp_path / "flat.mtlx"
-    proc = subprocess.run([sys.executable, "-m", "mtlx_core", "flatten", name, "-o", str(out), *options],
-                          cwd=ROOT, capture_output=True, text=True, check=False)
+    proc = mtlx_core_cli("flatten", name, "-o", str(out), *options)
     assert proc.returncode == 0, proc.stderr
     expected = flatten_document(read_file(ROOT / name), library, expand_definitions=bool(options))
     assert out.read_text(encoding="utf-8") == to_string(expected)
 
 
-def test_cli_flatten_reports_a_recursive_definition_without_traceback(tmp_path: Path):
-    proc = subprocess.run([sys.executable, "-m", "mtlx_core", "flatten", str(RECURSIVE), "-o", str(tmp_path / "x"),
-                           "--expand-definitions"], cwd=ROOT, capture_output=True, text=True, check=False)
+def test_cli_flatten_reports_a_recursive_definition_without_traceback(tmp_path: Path, mtlx_core_cli):
+    proc = mtlx_core_cli("flatten", str(RECURSIVE), "-o", str(tmp_path / "x"), "--expand-definitions")
     assert proc.returncode == 1
     assert "recursive definition" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "x").exists()
@@ -323,6 +321,7 @@ def test_flatten_is_the_identity_on_flat_corpus_documents(library):
         assert first_difference(doc, flat) is None, path
 
 
+@pytest.mark.slow  # a whole-corpus sweep
 def test_expanded_corpus_documents_evaluate_like_the_original(library):
     require_corpus()
     compared = sum(_compare_evaluations(doc, flatten_document(doc, library, expand_definitions=True), library)
@@ -360,6 +359,7 @@ def test_materialx_validates_the_flattened_document(path: Path, library, expand:
 
 
 @pytest.mark.oracle
+@pytest.mark.slow  # a whole-corpus sweep through PyMaterialX
 def test_materialx_validates_expanded_corpus_documents(library, mx, mx_stdlib):
     """Inlining every functional graph of real documents (standard_surface, open_pbr_surface, …) must keep them
     valid wherever MaterialX found the original valid."""

@@ -350,6 +350,7 @@ def _trees(draw) -> Document:
     return doc
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_trees())
 def test_any_built_model_round_trips_through_text(doc):

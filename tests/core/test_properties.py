@@ -27,6 +27,9 @@ from mtlx_core.write import to_string
 TYPES = ("float", "color3", "vector3")
 BINARY = ("add", "subtract", "multiply", "min", "max")
 UNARY = ("absval", "dot")
+# Every test here is a hypothesis property over tens of generated documents: slow by nature.
+pytestmark = pytest.mark.slow
+
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # Value spellings MaterialX accepts (commas, spaces, exponents, signs); the writer must keep each as written.

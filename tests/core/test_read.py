@@ -525,6 +525,7 @@ def test_recovery_does_not_hide_a_real_error():
 
 
 # -- depth: the expat fallback and its equivalence with lxml -----------------------------------------------------
+@pytest.mark.slow
 def test_5000_levels_read_write_and_read_back_equal(monkeypatch):
     calls = []
     real = read_mod._parse_with_expat
@@ -628,6 +629,7 @@ def test_expat_reports_lines_where_elements_start():
     assert [(c.tag, c.line) for c in b.finish().children] == [("input", 3), ("#comment", 6), ("input", 9)]
 
 
+@pytest.mark.slow  # 70,000 lines
 def test_lines_past_65535_are_exact():
     lines = ['<?xml version="1.0"?>', '<materialx version="1.39">'] + ["<!-- filler -->"] * 70000
     lines += ['<input name="late" type="float" value="1" />', "</materialx>", ""]

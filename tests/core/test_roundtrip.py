@@ -6,22 +6,23 @@ normalisation (lxml C14N of both, whitespace-only text stripped); and every elem
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
 import pytest
 from lxml import etree
 
-from mtlx_core.model import first_difference
+from mtlx_core.model import Document, first_difference
 from mtlx_core.read import read_file, read_string
 from mtlx_core.write import to_string
 from tests.conftest import CORPUS, DATA, ROOT, SAMPLES, corpus_files, materialx_library_files
 
 
-def _params(files: list[Path], root: Path, what: str) -> list:
+def _params(files: list[Path], root: Path, what: str, marks=()) -> list:
     if not files:
         return [pytest.param(None, marks=pytest.mark.skip(reason=f"{what} not available"))]
-    return [pytest.param(p, id=p.relative_to(root).as_posix()) for p in files]
+    return [pytest.param(p, id=p.relative_to(root).as_posix(), marks=marks) for p in files]
 
 
 def _common_root(files: list[Path]) -> Path:
@@ -33,7 +34,9 @@ def _common_root(files: list[Path]) -> Path:
 
 CORPUS_FILES = _params(corpus_files(), CORPUS, "the corpus")
 _LIBRARY = materialx_library_files()
-LIBRARY_FILES = _params(_LIBRARY, _common_root(_LIBRARY) if _LIBRARY else ROOT, "the MaterialX package")
+# The whole of MaterialX's libraries (stdlib_defs.mtlx, stdlib_ng.mtlx, … 3/4 of the time of this file) is a slow sweep.
+LIBRARY_FILES = _params(_LIBRARY, _common_root(_LIBRARY) if _LIBRARY else ROOT, "the MaterialX package",
+                        marks=pytest.mark.slow)
 OUR_FILES = _params(sorted(SAMPLES.glob("*.mtlx")) + sorted(p for p in (DATA / "include").rglob("*.mtlx")
                                                            if p.name in {"main.mtlx", "defs.mtlx", "graphs.mtlx",
                                                                          "leaf.mtlx", "diamond_top.mtlx"}),
@@ -74,10 +77,22 @@ def _undeclared_prefixes(doc) -> set[str]:
     return {re.search(r"prefix '([^']+)'", i.message).group(1) for i in doc.read_issues if i.code == "recovered-prefix"}
 
 
+@functools.cache
+def _read_and_write(path: Path) -> tuple[Document, str]:
+    """A file's model and its written text, read once for the three checks (none of which edits the model)."""
+    doc = read_file(path)
+    return doc, to_string(doc)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _forget_the_models():
+    yield
+    _read_and_write.cache_clear()  # a hundred models kept alive would slow every later garbage collection
+
+
 @pytest.mark.parametrize("path", ALL_FILES)
 def test_read_write_read_gives_an_equal_model(path):
-    doc = read_file(path)
-    text = to_string(doc)
+    doc, text = _read_and_write(path)
     again = read_string(text, filename=str(path))
     assert first_difference(doc, again) is None
     assert [str(i) for i in again.read_issues] == [str(i) for i in doc.read_issues]
@@ -87,19 +102,19 @@ def test_read_write_read_gives_an_equal_model(path):
 
 @pytest.mark.parametrize("path", ALL_FILES)
 def test_written_text_is_the_original_after_whitespace_normalisation(path):
-    doc = read_file(path)
+    doc, text = _read_and_write(path)
     prefixes = _undeclared_prefixes(doc)  # toon_shade.mtlx: not namespace-well-formed, see below
     original = _well_formed(path.read_bytes(), prefixes)
-    written = _well_formed(to_string(doc).encode("utf-8"), prefixes)
+    written = _well_formed(text.encode("utf-8"), prefixes)
     assert _c14n(written) == _c14n(original)
 
 
 @pytest.mark.parametrize("path", ALL_FILES)
 def test_every_element_keeps_its_attribute_order(path):
-    doc = read_file(path)
+    doc, text = _read_and_write(path)
     prefixes = _undeclared_prefixes(doc)
     original = _attribute_orders(_well_formed(path.read_bytes(), prefixes))
-    written = _attribute_orders(_well_formed(to_string(doc).encode("utf-8"), prefixes))
+    written = _attribute_orders(_well_formed(text.encode("utf-8"), prefixes))
     assert written == original
     # The model agrees with lxml's view of the original, element by element (lxml spells a prefixed attribute
     # '{uri}local', the model 'prefix:local': the local names are compared).

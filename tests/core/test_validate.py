@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+import functools
 import re
-import subprocess
-import sys
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -20,7 +19,7 @@ from mtlx_core.validate_types import (
     is_legacy_version,
     strongly_connected,
 )
-from tests.conftest import CORPUS, DATA, ROOT, SAMPLES, corpus_files, materialx_library_files, require_corpus
+from tests.conftest import CORPUS, DATA, SAMPLES, corpus_files, materialx_library_files, require_corpus
 
 ERROR, WARNING, INFO = Severity.ERROR, Severity.WARNING, Severity.INFO
 INVALID = DATA / "invalid"
@@ -163,14 +162,22 @@ CORPUS_ERRORS = {
 }
 CORPUS_CASES = [pytest.param(p, id=str(p.relative_to(CORPUS))) for p in corpus_files()] or [
     pytest.param(None, marks=pytest.mark.skip(reason="../shared/corpus/materialx is not present"))]
+# A corpus file read once for the checks below and the PyMaterialX comparison (validation never edits a model).
+read_corpus_file = functools.cache(read_file)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _forget_the_corpus():
+    yield
+    read_corpus_file.cache_clear()
 
 
 @pytest.mark.parametrize("path", CORPUS_CASES)
 def test_corpus_file_has_no_errors(path, library):
     require_corpus()
     expected = CORPUS_ERRORS.get(path.relative_to(CORPUS).as_posix(), [])
-    assert summary(errors(validate_document(read_file(path), library))) == expected
-    assert summary(errors(validate_document(read_file(path)))) == expected
+    assert summary(errors(validate_document(read_corpus_file(path), library))) == expected
+    assert summary(errors(validate_document(read_corpus_file(path)))) == expected
 
 
 def test_corpus_expectations_name_real_files():
@@ -285,11 +292,13 @@ def deep_document(depth: int, cycle: bool = False) -> str:
             + "\n".join(reversed(tails)) + top + "\n</materialx>\n")
 
 
+@pytest.mark.slow
 def test_5000_levels_validate_without_recursion(library):
     doc = read_string(deep_document(5000))
     assert validate_document(doc, library) == []
 
 
+@pytest.mark.slow
 def test_cycle_through_5000_levels_is_found_and_named(library):
     issues = validate_document(read_string(deep_document(5000, cycle=True)), library)
     assert summary(issues) == [("cycle", ERROR, 3, "g0/in")]
@@ -353,6 +362,7 @@ def wide_document(graphs: int, nodes_per_graph: int) -> str:
     return "\n".join(parts)
 
 
+@pytest.mark.slow
 def test_twenty_thousand_nodes_validate_clean(library):
     doc = read_string(wide_document(graphs=67, nodes_per_graph=100))
     assert sum(1 for el in doc.walk() if el.tag in ("multiply", "add")) > 20_000
@@ -413,6 +423,7 @@ def _element(children):
         + "".join(t[2]) + f"</{t[0]}>")
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.recursive(_port(), _element, max_leaves=25), max_size=6),
        st.sampled_from(["1.39", "1.38", "", "junk"]))
@@ -467,18 +478,19 @@ def test_cached_matching_agrees_with_uncached_matching(library):
 
 
 # -- the command line -------------------------------------------------------------------------------------------
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mtlx_core", "validate", *args], cwd=ROOT, capture_output=True,
-                          text=True, check=False)
+@pytest.fixture
+def run_cli(mtlx_core_cli):
+    """``python -m mtlx_core validate ARGS``, in this process and (slow) in a real one."""
+    return lambda *args: mtlx_core_cli("validate", *args)
 
 
-def test_cli_clean_file_exits_0():
+def test_cli_clean_file_exits_0(run_cli):
     proc = run_cli("samples/nested_three_level.mtlx")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert proc.stdout == ""
 
 
-def test_cli_errors_exit_1_with_one_line_each():
+def test_cli_errors_exit_1_with_one_line_each(run_cli):
     rel = "tests/data/invalid/dangling_references.mtlx"
     proc = run_cli(rel)
     assert proc.returncode == 1, proc.stdout + proc.stderr
@@ -488,7 +500,7 @@ def test_cli_errors_exit_1_with_one_line_each():
     assert all(re.fullmatch(rf"{re.escape(rel)}:\d+: error: .+ \([\w/]+\)", line) for line in lines)
 
 
-def test_cli_warnings_and_infos_alone_exit_0():
+def test_cli_warnings_and_infos_alone_exit_0(run_cli):
     proc = run_cli("tests/data/invalid/no_nodedef.mtlx", "tests/data/invalid/unused_input.mtlx")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert ": warning: " in proc.stdout and ": info: " in proc.stdout
@@ -558,7 +570,7 @@ def test_pymaterialx_agrees_on_the_corpus(path, mx_stdlib, library):
     mx.readFromXmlFile(doc, str(path))
     doc.setDataLibrary(stdlib)
     valid, message = doc.validate()
-    ours = errors(validate_document(read_file(path), library))
+    ours = errors(validate_document(read_corpus_file(path), library))
     # The one corpus error (nodedef without node=) is a rule MaterialX's validate() does not check.
     assert valid, message
     assert summary(ours) == CORPUS_ERRORS.get(path.relative_to(CORPUS).as_posix(), [])
