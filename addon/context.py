@@ -56,6 +56,9 @@ class ImportReport:
     warnings: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     source: str = ""  # the text datablock recording the source document (export starts from it)
+    info: list[str] = field(default_factory=list)  # what the import changed on purpose (the version upgrade)
+    # Names Blender changed because the file already held a material or group of that name: planned -> actual.
+    renamed: dict[str, str] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return {
@@ -63,6 +66,8 @@ class ImportReport:
             "nodes": self.nodes, "max_depth": self.max_depth, "unsupported": self.unsupported,
             "warnings": self.warnings,
             "errors": self.errors,
+            "info": self.info,
+            "renamed": self.renamed,
         }
 
 

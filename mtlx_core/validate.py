@@ -20,13 +20,24 @@ dangling-nodegraph       error     ``nodegraph`` names nothing in the port's sco
 dangling-output          error     ``output`` names no output of the referenced node/graph (or of the scope)
 dangling-interfacename   error     ``interfacename`` names no input of the interface graph or of its nodedef
 dangling-nodedef         error     ``nodedef=`` of a node, functional graph or implementation names no nodedef
-                                   (a warning in documents older than 1.39: MaterialX's upgrade renames those)
+                                   (a warning in documents older than 1.39: MaterialX's upgrade renames those);
+                                   the message names a companion file near the document that defines it
 type-mismatch            error     a port's type differs from the type of what it reads
 cycle                    error     an element depends on itself, possibly through nested graph boundaries
 duplicate-name           error     two children of one element share a name (after includes are merged too)
 missing-attribute        error     a required attribute (name, type, node, nodedef, href) is absent
-bad-value                error     a value string does not parse as the port's type
+bad-value                error     a value string does not parse as the port's type (a warning with
+                                   ``strict=False``: the value is ignored, the input keeps its default)
 no-nodedef               warning   no nodedef matches a node (only when a library is given)
+undeclared-input         warning   a node input its nodedef does not declare (MaterialX: "Node interface
+                                   error"); the rest of the node matches that nodedef and the input is ignored
+too-many-bindings        warning   a node input with a value and a connection, or two connections (MaterialX:
+                                   "Node input has too many bindings"); the first connection by the Resolver's
+                                   precedence wins
+unbound-input            warning   a node input with neither value nor connection (MaterialX: "Node input binds
+                                   no value or connection"); the nodedef default applies
+shadowed-nodedef         warning   a document nodedef named like a different library nodedef; the document's
+                                   replaces the library's for every node
 unknown-element          warning   an element kind MaterialX does not define in that place (kept, not dropped)
 invalid-name             warning   a name with characters MaterialX's ``isValidName`` refuses
 include-not-loaded       error     an ``<xi:include>`` whose document is not loaded
@@ -36,6 +47,7 @@ unused-input             info      an interface input of a compound nodegraph th
 
 from __future__ import annotations
 
+import os
 import re
 
 from .errors import Issue, MtlxError, Severity
@@ -55,12 +67,14 @@ from .model import (
 )
 from .resolve import Resolver, Step, interface_graph_of, scope_of
 from .validate_types import (
+    companion_definitions,
     compatible_types,
     cycle_through,
     describe_target,
     format_cycle,
     invalid_value,
     is_legacy_version,
+    rough_match,
     strongly_connected,
 )
 from .values import shorten
@@ -71,21 +85,30 @@ _VALID_NAME_RE = re.compile(r"^[A-Za-z0-9_:]+$")
 _CONNECTION_ATTRS = Port.CONNECTION_ATTRS
 
 
-def validate_document(doc: Document, library: Library | None = None) -> list[Issue]:
+def validate_document(doc: Document, library: Library | None = None, *, strict: bool = True,
+                      read_version: str | None = None) -> list[Issue]:
     """Every problem in ``doc`` (not in the files it includes), in document order.
 
     With a library, nodes are matched to nodedefs (document-local nodedefs count and win) and ``nodedef=``
     references are checked; without one those checks are skipped, since a miss can't be told from a definition
     the caller simply did not load. ``doc.read_issues`` are not repeated here.
+
+    ``strict=False`` is recovery: a value that does not parse is a warning (the importer ignores it and the input
+    keeps its default) instead of an error. ``read_version``: the version the document declared when it was read,
+    for a document upgraded since (its missing nodedefs are judged as the old document's were).
     """
-    return _Validator(doc, library).run()
+    return _Validator(doc, library, strict, read_version).run()
 
 
 class _Validator:
-    def __init__(self, doc: Document, library: Library | None):
+    def __init__(self, doc: Document, library: Library | None, strict: bool = True, read_version: str | None = None):
         self.doc = doc
         self.file = doc.filename
-        self.legacy = is_legacy_version(doc.version)
+        self.strict = strict
+        self.read_version = doc.version if read_version is None else read_version
+        self.legacy = is_legacy_version(self.read_version)
+        self.base_library = library
+        self._companions: dict[str, str] | None = None
         # Without a library, nodedef checks are skipped (a miss can't be told from a library not passed), but the
         # document's own definitions and implementations still resolve.
         self.has_library = library is not None
@@ -146,6 +169,7 @@ class _Validator:
         elif isinstance(el, NodeDef):
             if not el.attrs.get("node"):
                 self._report(el, ERROR, "missing-attribute", f"nodedef '{el.name}' has no node attribute", index)
+            self._check_shadowing(el, index)
         elif isinstance(el, Implementation):
             self._check_implementation(el, index)
         elif isinstance(el, Token):
@@ -185,6 +209,15 @@ class _Validator:
                 self._dangling_nodedef(node, explicit, index)
             return
         if self.defs.match(node) is None:
+            rough = rough_match(self.defs, node)
+            if rough is not None:
+                nodedef, undeclared = rough
+                for inp in undeclared:
+                    self._report(inp, WARNING, "undeclared-input",
+                                 f"input '{inp.name}' is not declared by nodedef '{nodedef.name}', which matches "
+                                 f"the rest of node '{node.name}'; the input is ignored (MaterialX: node interface "
+                                 "error)", self.order.get(id(inp), index))
+                return
             category = self.defs.category_of(node)
             known = len(self.defs.nodedefs_for(category))
             why = (f"; none of its {known} nodedefs fits the node's output and input types" if known
@@ -194,12 +227,34 @@ class _Validator:
                          f"'{node.attrs.get('type', '')}'{why}", index)
 
     def _dangling_nodedef(self, el: Element, name: str, index: int) -> None:
-        if self.legacy:
-            self._report(el, WARNING, "dangling-nodedef",
-                         f"nodedef '{name}' not found; the document's version {self.doc.version} predates the "
-                         "library's, whose upgrade renames or removes such definitions", index)
+        if self._companions is None:
+            self._companions = companion_definitions(self.doc)
+        companion = self._companions.get(name)
+        if companion:
+            message = (f"nodedef '{name}' not found: it is defined in '{companion}' near the document, which is "
+                       "neither included nor on the library search path (pass its folder with --search-path, "
+                       "or add it to the MaterialX library folders)")
+        elif self.legacy:
+            message = (f"nodedef '{name}' not found in the document or the loaded libraries; the document's "
+                       f"version {self.read_version} may name a definition MaterialX has renamed or removed "
+                       "since, or one in a library file that is not loaded (--search-path)")
         else:
-            self._report(el, ERROR, "dangling-nodedef", f"nodedef '{name}' not found", index)
+            message = (f"nodedef '{name}' not found in the document, its includes or the loaded libraries (if "
+                       "another file defines it, pass its folder with --search-path)")
+        self._report(el, WARNING if self.legacy else ERROR, "dangling-nodedef", message, index)
+
+    def _check_shadowing(self, nodedef: NodeDef, index: int) -> None:
+        """A document nodedef named like a library nodedef replaces it for every node; say so when they differ
+        (an identical copy changes nothing)."""
+        if self.base_library is None or nodedef.parent is not self.doc:
+            return
+        other = self.base_library.nodedefs.get(nodedef.name)
+        if other is None or other is nodedef or other == nodedef:
+            return
+        where = f" in {os.path.basename(other.source_file)}" if other.source_file else ""
+        self._report(nodedef, WARNING, "shadowed-nodedef",
+                     f"nodedef '{nodedef.name}' has the name of a different library definition{where}; this "
+                     "document's definition replaces the library's for every node that uses it", index)
 
     def _check_graph(self, graph: NodeGraph, index: int) -> None:
         name = graph.nodedef_name
@@ -221,6 +276,8 @@ class _Validator:
             port_type = self._check_missing_type(port, owner, index)
         if "value" in port.attrs and port_type:
             self._check_value(port, port_type, index)
+        if isinstance(owner, Node) and isinstance(port, Input):
+            self._check_bindings(port, index)
         if isinstance(owner, NodeGraph) and isinstance(port, Input) and not self.resolver.is_functional(owner):
             self.interface_inputs.append(port)
         if isinstance(owner, (Node, NodeGraph, Document)) and not port.attrs.keys().isdisjoint(_CONNECTION_ATTRS):
@@ -253,12 +310,35 @@ class _Validator:
         problem = self.value_problems.get(key, "?")
         if problem == "?":  # the same few value strings recur thousands of times in big documents
             problem = self.value_problems[key] = invalid_value(type_name, text)
-        if problem:
+        if problem and self.strict:
             self._report(el, ERROR, "bad-value", f"invalid {type_name} value '{shorten(text)}': {problem}", index)
+        elif problem:
+            self._report(el, WARNING, "bad-value", f"invalid {type_name} value '{shorten(text)}': {problem}; "
+                         "ignored, the input keeps its default (strict mode refuses it)", index)
+
+    def _check_bindings(self, port: Input, index: int) -> None:
+        """MaterialX's rule for node inputs: exactly one binding (a value, or one connection)."""
+        attrs = port.attrs
+        bindings = [a for a in ("interfacename", "nodegraph", "nodename") if a in attrs]
+        if "output" in attrs and not ("nodegraph" in attrs or "nodename" in attrs):
+            bindings.append("output")
+        if not bindings and "value" not in attrs:
+            self._report(port, WARNING, "unbound-input",
+                         f"input '{port.name}' binds no value or connection; the nodedef default applies "
+                         "(MaterialX: node input binds no value or connection)", index)
+        elif len(bindings) + ("value" in attrs) > 1:
+            used = bindings[0] if bindings else "value"
+            ignored = [*bindings[1:], *(["value"] if "value" in attrs and bindings else [])]
+            self._report(port, WARNING, "too-many-bindings",
+                         f"input '{port.name}' has {len(ignored) + 1} bindings: {used}='{shorten(attrs[used])}' "
+                         f"is used, {', '.join(ignored)} ignored (MaterialX: node input has too many bindings)",
+                         index)
 
     def _check_connection(self, port: Port, owner: Element, index: int) -> None:
         attrs = port.attrs
         if "interfacename" in attrs and self._unknowable_interface(port):
+            return
+        if "interfacename" in attrs and self._interface_outside_graph(port, owner, index):
             return
         try:
             step = self.resolver.step(port)
@@ -273,6 +353,26 @@ class _Validator:
         self._check_types(port, step, index)
         if not isinstance(target.parent, NodeDef):  # a nodedef's input is a sink: nothing to follow
             self._add_edge(owner if isinstance(owner, Node) else port, target)
+
+    def _interface_outside_graph(self, port: Port, owner: Element, index: int) -> bool:
+        """``interfacename`` where no graph interface is in reach: on an input of a top-level nodegraph (its
+        interface is the graph's own inputs; there is no parent graph), or on a document-level node's input with
+        no document ``<input>`` of that name. Reported with the real cause; True when reported."""
+        name = port.attrs["interfacename"]
+        if not isinstance(port, Input) or not isinstance(owner.parent, Document) or owner.parent.input(name):
+            return False
+        if isinstance(owner, NodeGraph):
+            message = (f"interfacename '{name}' on input '{port.name}' of top-level nodegraph '{owner.name}': a "
+                       "graph's input reads its parent graph's interface, and a top-level graph has no parent "
+                       "graph (give the input a value, or connect it with nodename/nodegraph)")
+        elif isinstance(owner, Node):
+            message = (f"interfacename '{name}' on input '{port.name}' of document-level node '{owner.name}': "
+                       "only a node inside a nodegraph reads an interface, and the document declares no "
+                       f"<input name=\"{name}\"> of its own")
+        else:
+            return False
+        self._report(port, ERROR, "dangling-interfacename", message, index)
+        return True
 
     def _unknowable_interface(self, port: Port) -> bool:
         """Inside a functional graph whose nodedef can't be found, interface names can't be checked: the graph's

@@ -3,8 +3,11 @@ dependency graph."""
 
 from __future__ import annotations
 
+import os
 import re
+from pathlib import Path
 
+from .library import Library
 from .model import Document, Element, Input, Node, NodeDef, NodeGraph
 from .resolve import Step
 from .values import MtlxValueError, parse_value
@@ -37,6 +40,89 @@ def is_legacy_version(version: str) -> bool:
     """A document older than the current libraries (no or unreadable version: treated as current)."""
     match = _VERSION_RE.match(version or "")
     return bool(match) and (int(match.group(1)), int(match.group(2))) < CURRENT_VERSION
+
+
+def rough_match(library: Library, node: Node) -> tuple[NodeDef, list[Input]] | None:
+    """MaterialX's rough match (``Node::getNodeDef`` with ``allowRoughMatch``), for a node no nodedef matches
+    exactly: a nodedef of its category and output type that declares the node's inputs with their types, except
+    a few it does not declare at all (a 1.38 ``space`` on ``normalmap``). Returns it with those undeclared inputs,
+    which MaterialX's validate reports ("Node interface error") and which are then ignored.
+
+    Stricter than MaterialX, which takes any nodedef of the output type: an input the nodedef declares with
+    another type rules it out, and the undeclared inputs may not outnumber the declared ones (one is always
+    allowed), so ``atan2`` with the 1.37 ``in1``/``in2`` or a node with thousands of unknown inputs matches
+    nothing rather than a nodedef that would ignore everything it says. None also when the node names its
+    nodedef explicitly."""
+    if node.get("nodedef"):
+        return None
+    found: list[tuple[NodeDef, list[Input]]] = []
+    node_type = node.type
+    for nd in library.nodedefs_for(library.category_of(node)):
+        outputs = library.nodedef_outputs(nd)
+        if node_type == "multioutput" or (not node_type and len(outputs) > 1):
+            if len(outputs) < 2:
+                continue
+        elif not outputs or (node_type and outputs[0].type != node_type):
+            continue
+        undeclared: list[Input] = []
+        for inp in node.inputs():
+            declared = library.nodedef_input(nd, inp.name)
+            if declared is None:
+                undeclared.append(inp)
+            elif inp.type and declared.type != inp.type:
+                break
+        else:
+            declared_count = len(node.inputs()) - len(undeclared)
+            if undeclared and len(undeclared) <= max(1, declared_count):
+                found.append((nd, undeclared))
+    if not found:
+        return None
+    version = node.get("version")
+    for nd, undeclared in found:
+        if version and nd.get("version") == version:
+            return nd, undeclared
+    for nd, undeclared in found:
+        if nd.get("isdefaultversion") == "true":
+            return nd, undeclared
+    return found[0]
+
+
+# Companion definitions are looked for beside the document, one folder down and one folder up, within bounds:
+# a document saved in a big folder must not make validation read everything there.
+_COMPANION_MAX_FILES = 400
+_COMPANION_MAX_BYTES = 32_000_000
+_NODEDEF_NAME_RE = re.compile(r"<nodedef\b[^>]*?\bname\s*=\s*([\"'])([^\"']+)\1")
+
+
+def companion_definitions(doc: Document) -> dict[str, str]:
+    """Nodedef names defined by .mtlx files near a document that it does not load (beside it, in its immediate
+    subfolders, in its parent folder), each mapped to the first file defining it, as a path relative to the
+    document's folder. A missing nodedef found there lives in a companion library nobody told the reader about."""
+    if not doc.filename:
+        return {}
+    try:
+        folder = Path(doc.filename).resolve().parent
+        files = [*sorted(folder.glob("*.mtlx")), *sorted(folder.glob("*/*.mtlx")),
+                 *sorted(folder.parent.glob("*.mtlx"))]
+    except OSError:
+        return {}
+    loaded = {os.path.normcase(str(Path(d.filename).resolve())) for d in doc.all_documents() if d.filename}
+    names: dict[str, str] = {}
+    budget = _COMPANION_MAX_BYTES
+    for path in files[:_COMPANION_MAX_FILES]:
+        if budget <= 0:
+            break
+        if os.path.normcase(str(path.resolve())) in loaded:
+            continue
+        try:
+            with path.open("rb") as fh:
+                data = fh.read(budget)
+        except OSError:
+            continue
+        budget -= len(data)
+        for match in _NODEDEF_NAME_RE.finditer(data.decode("utf-8", "replace")):
+            names.setdefault(match.group(2), os.path.relpath(path, folder).replace(os.sep, "/"))
+    return names
 
 
 def describe_target(step: Step) -> str:

@@ -4,6 +4,9 @@ One run is one undo step (``UNDO``); a file that fails leaves ``bpy.data`` as it
 nothing for a document with errors and rolls back a build that raises). Each run reports ONE line; the full
 list of warnings and unsupported nodes goes to a text datablock ``"<file> import log"``, named on every group
 and material the import made (``materialx_import_log``) so the shader editor's MaterialX panel can show it.
+Imported materials and top-level groups carry a fake user (``keep_imported``), so they survive saving and
+reopening the file before any object uses them; a name the file already held is kept, and the import's copy
+gets Blender's ``.001`` suffix, said in the run's line (and listed in the log when there is one).
 
 Progress: the window manager's cursor progress and the status bar are updated between files and, once the
 importer takes a ``progress`` callback, between its stages. An operator's ``execute`` blocks Blender's event
@@ -85,10 +88,14 @@ def log_name(path: str) -> str:
     return f"{Path(path).name}{LOG_SUFFIX}"
 
 
-def log_text(report: ImportReport) -> str:
+def log_text(report: ImportReport, renamed: dict[str, str] | None = None) -> str:
     lines = [f"MaterialX import of {report.file}",
              f"{len(report.materials)} material(s), {len(report.node_groups)} node group(s), {report.nodes} nodes, "
              f"nesting depth {report.max_depth}", ""]
+    if renamed:  # before the warnings: the panel reads everything after the warnings header as warnings
+        lines.append(f"names the file already held, imported under Blender's new name ({len(renamed)}):")
+        lines += [f"  {old} -> {new}" for old, new in renamed.items()]
+        lines.append("")
     if report.unsupported:
         lines.append(f"unsupported nodes, kept as labelled placeholder groups ({len(report.unsupported)}):")
         lines += ["  - " + ", ".join(f"{k}={v}" for k, v in item.items()) for item in report.unsupported]
@@ -105,15 +112,15 @@ def log_warnings(text) -> list[str]:
     return [line[4:] for line in lines[start + 1:] if line.startswith("  - ")]
 
 
-def write_log(report: ImportReport) -> str:
+def write_log(report: ImportReport, renamed: dict[str, str] | None = None) -> str:
     """Write (or refresh) the file's log when there is something to say; returns its name or ''."""
     name = log_name(report.file)
     text = bpy.data.texts.get(name)
     if text is None and not (report.warnings or report.unsupported):
-        return ""
+        return ""  # renames alone are said in the run's one line
     if text is None:
         text = bpy.data.texts.new(name)
-    text.from_string(log_text(report))
+    text.from_string(log_text(report, renamed))
     for block in imported_datablocks(report):
         block[LOG_PROP] = name
     return name
@@ -234,6 +241,11 @@ class RunSummary:
                          f"nodes, depth {max(r.max_depth for r in reports)}")
         if unsupported:
             parts.append(f"{unsupported} unsupported node(s) kept as placeholders")
+        renamed = [item for o in ok for item in (getattr(o.result, "renamed", None) or {}).items()]
+        if renamed:
+            shown = ", ".join(f"'{old}' as '{new}'" for old, new in renamed[:3])
+            more = f" and {len(renamed) - 3} more" if len(renamed) > 3 else ""
+            parts.append(f"names already in the file, imported under new ones: {shown}{more}")
         if warnings:
             parts.append(f"{warnings} warning(s)")
         logs = [o.log for o in ok if o.log]
@@ -273,8 +285,9 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
         type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})  # type: ignore[valid-type]
     strict: BoolProperty(  # type: ignore[valid-type]
-        name="Strict XML", default=False,
-        description="Refuse not-quite-XML that MaterialX's own reader accepts, instead of reading it with a warning")
+        name="Strict", default=False,
+        description="Refuse not-quite-XML that MaterialX's own reader accepts and values that don't parse, "
+                    "instead of reading them with a warning (a bad value leaves its input at the default)")
     assign_to_object: StringProperty(  # type: ignore[valid-type]
         name="Assign to Object", default="", options={"SKIP_SAVE"},
         description="Object that gets the first imported material in its active slot "
@@ -331,6 +344,8 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
         return {"FINISHED"} if any(o.imported for o in summary.outcomes) else {"CANCELLED"}
 
     def run(self, context, summary: RunSummary) -> None:
+        from ..imp.pipeline import keep_imported
+
         paths = self.paths()
         options = import_options_from(self, context)
         with Progress(context, len(paths)) as progress:
@@ -352,8 +367,9 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
                     for line in outcome.report.errors if outcome.report else ():
                         print(f"MaterialX: {line}")
                     continue
+                keep_imported(outcome.result)
                 try:
-                    outcome.log = write_log(outcome.report)
+                    outcome.log = write_log(outcome.report, getattr(outcome.result, "renamed", None))
                 except Exception as exc:
                     traceback.print_exc()
                     summary.notes.append(f"import log not written ({type(exc).__name__}: {exc})")

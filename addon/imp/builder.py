@@ -3,6 +3,11 @@
 Every RNA write costs time proportional to the tree being edited and to every tree using it (shared FACTS),
 so each tree is finished before anything instances it, locations are written in one ``foreach_set``, and
 recipe groups are built once per nodedef and shared.
+
+Blender saves only datablocks that have users (shared FACTS): ``keep_built`` gives the materials and top-level
+groups a build made a fake user, so they survive a save before anything uses them (nested and shared groups
+are kept by the trees that use them). The pipeline's callers that import for the user call it (see
+``pipeline.keep_imported``).
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from typing import Any
 
 import bpy
 
-from ..context import ImportContext, Progress
+from ..context import ImportContext, Progress, is_shared_group, is_top_level
 from ..table.recipe import Recipe
 from ..table.types import socket_type
 from . import hooks
@@ -35,6 +40,8 @@ class BuildResult:
     materials: dict[str, Any] = field(default_factory=dict)  # plan key -> material
     node_count: int = 0
     warnings: list[str] = field(default_factory=list)
+    # planned name -> the name Blender gave, for materials and non-shared groups whose name the file already held
+    renamed: dict[str, str] = field(default_factory=dict)
 
 
 class TreeBuilder:
@@ -82,6 +89,8 @@ class TreeBuilder:
             group[key] = value
         self._interfaces[tp.key] = (group, in_ids, out_ids)
         self.result.groups[tp.key] = group
+        if group.name != tp.name and not is_shared_group(tp.key):
+            self.result.renamed[tp.name] = group.name
         if tp.props.get("mtlx_placeholder"):
             self._fill_placeholder(group, in_ids, out_ids)
             return
@@ -93,6 +102,8 @@ class TreeBuilder:
 
     def _build_material(self, tp: TreePlan) -> None:
         mat = bpy.data.materials.new(tp.name)
+        if mat.name != tp.name:
+            self.result.renamed[tp.name] = mat.name
         if mat.node_tree is None:
             mat.use_nodes = True
         tree = mat.node_tree
@@ -235,6 +246,15 @@ def _set_props(node, props) -> None:
 
 def _json(value: dict) -> str:
     return json.dumps(value)
+
+
+def keep_built(result: BuildResult) -> None:
+    """A fake user on every material and top-level group of a build (what an asset mark also gives)."""
+    for key, group in result.groups.items():
+        if is_top_level(key):
+            group.use_fake_user = True
+    for material in result.materials.values():
+        material.use_fake_user = True
 
 
 def build_plan(plan: ImportPlan, ctx: ImportContext, progress: Progress | None = None) -> BuildResult:

@@ -1,6 +1,15 @@
-"""The import pipeline: read -> resolve/validate -> plan -> build, with one ImportContext for every step.
+"""The import pipeline: read -> upgrade -> resolve/validate -> plan -> build, with one ImportContext for every
+step.
 
-Used by the operator, the CLI and the USD hook.
+Used by the operator, the CLI and the USD hook. Recovery is the default: a value that does not parse is a
+warning naming its line and the input keeps its nodedef default; ``ImportOptions.strict`` (``--strict``) makes it
+an error, as it refuses not-quite-XML. A document older than 1.39 is upgraded first, as MaterialX does when it
+reads one; each change is reported. A name Blender had to change because the file already held it is recorded
+(``BuildResult.renamed``).
+
+Blender saves only datablocks that have users: a caller that imports for the user (the CLI, the import
+operator) calls ``keep_imported`` so every material and top-level group survives a save and reload even before
+anything uses it. The USD hook does not: its materials are scratch copies, copied into USD's own and removed.
 """
 
 from __future__ import annotations
@@ -12,6 +21,7 @@ from collections.abc import Iterator
 from ...mtlx_core.errors import MtlxError, Severity
 from ...mtlx_core.library import load_library
 from ...mtlx_core.read import read_file
+from ...mtlx_core.upgrade import upgrade_document
 from ...mtlx_core.validate import validate_document
 from ..context import ImportContext, ImportOptions, ImportReport, Progress, is_shared_group, is_top_level
 from .plan import plan_document
@@ -35,17 +45,28 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     except MtlxError as exc:
         report.errors.append(str(exc))
         return report, None
-    progress(0.1, "validating")
     library = load_library(ctx.library_folders)
-    issues = list(doc.read_issues) + validate_document(doc, library)
+    read_version = doc.version
+    progress(0.05, "upgrading")
+    try:
+        _report_upgrade(report, upgrade_document(doc, library))
+    except MtlxError as exc:
+        report.errors.append(str(exc))
+        return report, None
+    progress(0.1, "validating")
+    issues = list(doc.read_issues) + validate_document(doc, library, strict=options.strict,
+                                                       read_version=read_version)
     report.errors += [str(i) for i in issues if i.severity is Severity.ERROR]
     report.warnings += [str(i) for i in issues if i.severity is Severity.WARNING]
     if report.errors:
         return report, None
     progress(0.2, "planning")
     plan = plan_document(doc, library)
-    report.errors += [str(i) for i in plan.issues if i.severity is Severity.ERROR]
-    report.warnings += [str(i) for i in plan.issues if i.severity is Severity.WARNING]
+    # A bad value validation reported already (with its line) is not reported again by the plan skipping it.
+    reported = {(i.file, i.line, i.name_path) for i in issues if i.code == "bad-value"}
+    plan_issues = [i for i in plan.issues if i.code != "bad-value" or (i.file, i.line, i.name_path) not in reported]
+    report.errors += [str(i) for i in plan_issues if i.severity is Severity.ERROR]
+    report.warnings += [str(i) for i in plan_issues if i.severity is Severity.WARNING]
     report.unsupported = plan.unsupported
     if report.errors:
         return report, None
@@ -55,14 +76,46 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     with _rollback_on_failure():
         result = build_plan(plan, ctx, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
     report.warnings += ctx.warnings
+    _report_renames(report, result.renamed)
     top_level = [g for k, g in result.groups.items() if is_top_level(k)]
-    report.source = record_source(_source_text(path, doc), path, [*result.materials.values(), *top_level])
+    text = _source_text(path, doc) if doc.version == read_version else _upgraded_text(doc)
+    report.source = record_source(text, path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
     progress(1.0, "done")
     report.node_groups = [g.name for k, g in result.groups.items() if not is_shared_group(k)]
     report.nodes = result.node_count
     report.max_depth = max((t.depth for t in plan.trees), default=0)
     return report, result
+
+
+def keep_imported(result) -> None:
+    """Give the materials and top-level groups of an import (``import_materialx``'s result) a fake user: the
+    user asked for them, so they stay in the file until the user deletes them, used or not."""
+    if result is None or not hasattr(result, "groups"):
+        return
+    from .builder import keep_built
+
+    keep_built(result)
+
+
+def _report_upgrade(report: ImportReport, issues: list) -> None:
+    """The upgrade's changes (info) go to the report's ``info`` list; its warnings (a version it can't upgrade)
+    are warnings."""
+    for issue in issues:
+        (report.warnings if issue.severity is not Severity.INFO else report.info).append(str(issue))
+
+
+def _report_renames(report: ImportReport, renamed: dict[str, str]) -> None:
+    """Names Blender changed because the file already held a material or group of that name (both are kept):
+    ``{planned name: name in Blender}`` (``BuildResult.renamed``), copied to the report's ``renamed`` field.
+    Not warnings: importing a file twice is no problem in the document."""
+    report.renamed.update(renamed)
+
+
+def rename_lines(renamed: dict[str, str]) -> list[str]:
+    """One line per name Blender changed (the CLI prints them)."""
+    return [f"renamed: '{old}' is '{new}' in Blender (the file already held a '{old}'; both are kept)"
+            for old, new in renamed.items()]
 
 
 @contextlib.contextmanager
@@ -79,6 +132,14 @@ def _rollback_on_failure() -> Iterator[None]:
             for block in [b for b in data if b.name not in names]:
                 data.remove(block)
         raise
+
+
+def _upgraded_text(doc) -> str:
+    """An upgraded document's source record is the upgraded document: what Blender holds is 1.39, and export
+    replaces elements of the record with their export, which must not land in a document of the old version."""
+    from ...mtlx_core.write import to_string
+
+    return to_string(doc)
 
 
 def _source_text(path: str, doc) -> str:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,6 +21,7 @@ from ...mtlx_core.errors import Issue, MtlxError, Severity
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Comment, Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
 from ...mtlx_core.resolve import Resolver, resolved_filename
+from ...mtlx_core.validate_types import rough_match
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
 from ...mtlx_core.write import to_string
 from ..context import DOCUMENT_KEY
@@ -32,6 +34,11 @@ LOCATION_SCALE = 200.0  # Blender units per MaterialX xpos/ypos unit; export div
 MAX_PLACEHOLDER_INPUTS = 256  # sockets on a placeholder group; a node may list more (hostile input)
 MATERIAL_CATEGORIES = frozenset({"surfacematerial", "volumematerial"})
 _CONNECTING = ("nodename", "nodegraph", "interfacename", "output")
+# Nodes whose output is one of their inputs unchanged: a string or filename read through one is that input's.
+_PASS_THROUGH = {"constant": "value", "dot": "in"}
+# An absolute Windows path (drive letter or UNC share): on another system it names a file of the machine that
+# wrote the document, and joining it to the document's folder would only make a path that exists nowhere.
+_WINDOWS_ABSOLUTE = re.compile(r"^(?:[A-Za-z]:[\\/]|\\\\[^\\/]+[\\/])")
 
 
 @dataclass
@@ -186,7 +193,7 @@ class Planner:
         try:
             return parse_value(port.type, text)
         except MtlxValueError as exc:
-            self._issue(Severity.WARNING, f"value '{text}' ignored: {exc.message}", port)
+            self._issue(Severity.WARNING, f"value '{text}' ignored: {exc.message}", port, code="bad-value")
             return None
 
     def _plan_members(self, tree: TreePlan, members: list[Element]) -> None:
@@ -209,6 +216,13 @@ class Planner:
     # -- nodes ------------------------------------------------------------------------------------------------
     def _plan_node(self, tree: TreePlan, el: Node) -> NodePlan:
         nodedef = self.library.match(el)
+        ignored: set[str] = set()
+        if nodedef is None:
+            # MaterialX's rough match: inputs the nodedef doesn't declare (validation warned) are ignored.
+            rough = rough_match(self.library, el)
+            if rough is not None:
+                nodedef, undeclared = rough
+                ignored = {i.name for i in undeclared}
         props = element_props(el)
         if nodedef is not None:
             props["mtlx_nodedef"] = nodedef.name
@@ -237,7 +251,8 @@ class Planner:
             self._issue(Severity.WARNING, f"'{el.category}' is not supported ({reason}); kept as a placeholder "
                         "group with its data", el)
         for port in el.inputs():
-            self._link_port(tree, port, el.name, port.name, node)
+            if port.name not in ignored:
+                self._link_port(tree, port, el.name, port.name, node)
         if nodedef is not None:
             self._default_geomprops(tree, el, nodedef)
         return node
@@ -373,24 +388,12 @@ class Planner:
         tree.links.append(LinkPlan(holder.name, "out", node.name, port.name))
 
     def _property_value(self, port: Port, node: NodePlan) -> None:
-        """Strings and filenames can't be sockets: resolve them now (through interfaces and definition
-        instances) and record the value, with fileprefix applied and its colorspace, for the build hooks."""
-        source: Element = port
-        frame = len(self._instances)  # each interface hop leaves one definition instance outwards
-        while True:
-            try:
-                found = self.resolver.source(source)
-            except MtlxError as exc:
-                self._issue(Severity.ERROR, exc.message, port)
-                return
-            frame -= 1
-            if found.kind == "interface" and frame >= 0:
-                outer = self._instances[frame].input(found.element.name)
-                if outer is not None:
-                    source = outer
-                    continue
-            source = found.element  # a value, or the nodedef's default
-            break
+        """Strings and filenames can't be sockets: resolve them now (through interfaces, definition instances
+        and constant or dot nodes) and record the value, with fileprefix applied and its colorspace, for the
+        build hooks. A string computed by any other node can't be known before rendering: a warning."""
+        source = self._constant_source(port)
+        if source is None:
+            return
         value = resolved_filename(source) if source.type == "filename" else source.get("value")
         if value is None:
             return
@@ -401,7 +404,51 @@ class Planner:
         colorspace = source.inherited("colorspace") or port.inherited("colorspace")
         if colorspace:
             record["colorspace"] = colorspace
+        if port.type == "filename" and os.name != "nt" and _WINDOWS_ABSOLUTE.match(value):
+            # Looked for by its file name in the document's and the texture folders, never joined whole to them.
+            base = re.split(r"[\\/]", value)[-1]
+            self._issue(Severity.WARNING, f"file '{value}' is an absolute Windows path, from the machine that "
+                        f"wrote the document; it is looked for here by its name '{base}' (beside the document "
+                        "and in the texture folders)", source)
+            record["value"] = base
+            record["written"] = value
         node.props.setdefault("mtlx_strings", {})[port.name] = record
+
+    def _constant_source(self, port: Port) -> Port | None:
+        """The port holding a string or filename input's value (or its nodedef default), followed through
+        interfaces, definition instances and pass-through nodes; None (with a warning or an error) when the
+        value comes from a node that computes it."""
+        source: Element = port
+        frame = len(self._instances)  # each interface hop leaves one definition instance outwards
+        seen: set[int] = set()
+        while True:
+            try:
+                found = self.resolver.source(source)
+            except MtlxError as exc:
+                self._issue(Severity.ERROR, exc.message, port)
+                return None
+            if found.kind == "interface":
+                frame -= 1
+                outer = self._instances[frame].input(found.element.name) if frame >= 0 else None
+                if outer is not None:
+                    source = outer
+                    continue
+                return found.element  # the nodedef's default
+            if found.kind != "node":
+                return found.element  # a value, or an unconnected port
+            node = found.element
+            through = _PASS_THROUGH.get(node.category)
+            if through is None or id(node) in seen:
+                self._issue(Severity.WARNING, f"{port.type} input '{port.name}' reads node '{node.name}' "
+                            f"({node.category}), whose value can't be known before rendering; the input is "
+                            "left unset", port)
+                return None
+            seen.add(id(node))
+            inner = node.input(through)
+            if inner is None:
+                nodedef = self.library.match(node)
+                return self.library.nodedef_input(nodedef, through) if nodedef is not None else None
+            source = inner
 
     def _default_output(self, node: Node) -> str:
         outs = node.outputs()
@@ -452,8 +499,8 @@ class Planner:
                     stack.append(owner)
         return [c for c in self.doc.children if id(c) in seen]
 
-    def _issue(self, severity: Severity, message: str, el: Element) -> None:
-        self.issues.append(Issue(severity, message, el.source_file, el.line, el.name_path))
+    def _issue(self, severity: Severity, message: str, el: Element, code: str = "") -> None:
+        self.issues.append(Issue(severity, message, el.source_file, el.line, el.name_path, code))
 
 
 def plan_document(doc: Document, library: Library) -> ImportPlan:

@@ -28,7 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", metavar="REPORT.json", help="write the import report as JSON")
     p.add_argument("--render", metavar="OUT.png|OUT.exr", help="render a Cycles preview of the result")
     p.add_argument("--search-path", action="append", default=[], metavar="DIR")
-    p.add_argument("--strict", action="store_true")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse not-quite-XML and values that don't parse (by default each is a warning naming "
+                        "its line, and a bad value leaves the input at its default)")
 
     p = sub.add_parser("export", help="export materials and node groups of a .blend to MaterialX")
     p.add_argument("blend", metavar="IN.blend")
@@ -68,7 +70,7 @@ def main(argv: Sequence[str]) -> int:
 def _import(args: argparse.Namespace) -> int:
     import bpy
 
-    from ..imp.pipeline import import_materialx
+    from ..imp.pipeline import import_materialx, keep_imported, rename_lines
 
     if not Path(args.file).is_file():
         print(f"{args.file}: error: no such file", file=sys.stderr)
@@ -80,19 +82,26 @@ def _import(args: argparse.Namespace) -> int:
         print(line, file=sys.stderr)
     for line in report.warnings:
         print(line, file=sys.stderr)
+    for line in rename_lines(report.renamed):
+        print(line, file=sys.stderr)
     if args.report:
         Path(args.report).write_text(json.dumps(report.as_dict(), indent=2))
     if result is None:
         return EXIT_ERRORS
+    keep_imported(result)  # Blender saves only datablocks with users: a fake user keeps what was imported
+    status = EXIT_OK
     if args.render:
         from .preview import render_preview
 
-        written = render_preview(result, args.render)
-        print(f"rendered {written}")
+        try:
+            print(f"rendered {render_preview(result, args.render)}")
+        except (ValueError, RuntimeError) as exc:  # nothing renderable, or Blender refused to render
+            print(f"{args.file}: error: --render: {exc}; the .blend is written without a render", file=sys.stderr)
+            status = EXIT_ERRORS
     out = str(Path(args.output).resolve())
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
     print(f"wrote {out}")
-    return EXIT_OK
+    return status
 
 
 def _open_blend(path: str) -> bool:
@@ -142,14 +151,24 @@ def _export(args: argparse.Namespace) -> int:
     if not args.material and not args.node_group:
         materials = [m for m in bpy.data.materials if m.node_tree is not None and m.users]
         groups = [g for g in root_groups() if g.get("mtlx_source") or g.get("mtlx_document")]
+    if not materials and not groups:
+        print(f"{args.blend}: error: nothing to export: no material with a node tree and no imported MaterialX "
+              "node group (name one with --material or --node-group); nothing written", file=sys.stderr)
+        return EXIT_ERRORS
     report = export_materialx(args.output, materials, groups,
                               ExportOptions(surface=args.surface, flatten=args.flatten))
     for line in report.warnings:
         print(line, file=sys.stderr)
+    for line in report.errors:
+        print(line, file=sys.stderr)
     for item in report.unsupported:
         print(f"unsupported: {item['bl_idname']} ({item['name']})", file=sys.stderr)
     print(f"wrote {Path(args.output).resolve()}")
-    return EXIT_OK
+    if not report.materials and not report.nodegraphs and not any(g.get("mtlx_document") for g in groups):
+        print(f"{args.blend}: error: nothing was exported: none of the chosen materials or node groups could be "
+              "written as MaterialX", file=sys.stderr)
+        return EXIT_ERRORS
+    return EXIT_ERRORS if report.errors else EXIT_OK
 
 
 def _publish(args: argparse.Namespace) -> int:

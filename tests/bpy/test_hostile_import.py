@@ -161,8 +161,9 @@ GENERATED: dict[str, tuple] = {
         <nodegraph name="twin" />
         <constant name="twin" type="float" />
         <output name="out" type="float" nodename="twin" />"""), "refused", 5, "duplicate name 'twin'"),
+    # A bad value is a warning naming its line (the input keeps its default) unless strict, which refuses it.
     "bad_boolean": (_one_value("maybe", "boolean").replace("<add", "<and").replace("</add", "</and"),
-                    "refused", 5, "not a boolean"),
+                    "recovered", 5, "not a boolean"),
     "unknown_type": (_one_value("1", "notatype"), "imported", 4, "notatype"),
     "many_inputs_on_unknown_node": pytest.param(_graph('<add name="n" type="float">\n' + "".join(
         f'  <input name="i{i}" type="float" value="1" />\n' for i in range(3_000)) +
@@ -185,7 +186,7 @@ GENERATED: dict[str, tuple] = {
     "int64_on_interface": pytest.param(_graph("""
         <input name="i" type="integer" value="99999999999999999999" />
         <output name="out" type="integer" interfacename="i" />"""), "message", 4, "99999999999999999999"),
-    "huge_color3": pytest.param(_one_value(", ".join(["1"] * 1_000_000), "color3"), "short_refusal", 5,
+    "huge_color3": pytest.param(_one_value(", ".join(["1"] * 1_000_000), "color3"), "recovered", 5,
                                 "invalid color3 value"),
     "slash_in_name": pytest.param(HEAD + textwrap.dedent("""\
           <nodegraph name="a/b">
@@ -311,6 +312,18 @@ def _check(path: Path, outcome: str, line: int | None, text: str | None, capfd) 
         assert line is None or _line_of(report.errors[0]) == line, report.errors[0][:300]
         if outcome == "short_refusal":
             assert all(len(m) < 500 for m in report.errors), f"a {max(map(len, report.errors))}-character message"
+        assert _snapshot() == before, "a refused file changed bpy.data"
+    elif outcome == "recovered":
+        assert result is not None, report.errors[:3]
+        hit = [m for m in report.warnings if text in m]
+        assert hit and _line_of(hit[0]) == line, report.warnings[:3]
+        assert all(len(m) < 500 for m in messages), f"a {max(map(len, messages))}-character message"
+        from mtlx_bridge.addon.context import ImportOptions
+
+        reset_blender()
+        strict, refused = import_materialx(str(path), ImportOptions(strict=True))
+        assert refused is None and any(text in m and _line_of(m) == line for m in strict.errors), strict.errors[:3]
+        assert all(len(m) < 500 for m in strict.errors)
         assert _snapshot() == before, "a refused file changed bpy.data"
     elif outcome == "imported":
         assert result is not None, report.errors[:3]

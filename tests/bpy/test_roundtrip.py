@@ -30,6 +30,7 @@ def test_import_then_export_gives_the_document_back(path, tmp_path):
     from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.model import first_difference
     from mtlx_bridge.mtlx_core.read import read_file
+    from mtlx_bridge.mtlx_core.upgrade import upgrade_document
 
     reset_blender()
     report, result = import_materialx(str(path))
@@ -42,5 +43,6 @@ def test_import_then_export_gives_the_document_back(path, tmp_path):
     export = export_materialx(out, materials, groups, source=report.source)
     assert export.unsupported == []
     original = read_file(path)
+    upgrade_document(original)  # an older document comes back as the 1.39 document the import built
     exported = read_file(out, search_paths=[path.parent])
     assert first_difference(original, exported) is None
