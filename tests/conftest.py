@@ -103,3 +103,15 @@ def mtlx_core_cli(request) -> CliRunner:
     """Run ``python -m mtlx_core ARGS`` and return the CompletedProcess: each test that takes this runs once through
     ``cli.main`` in this process (fast) and once in a real process (marked slow)."""
     return request.param
+
+
+def nodedef_values(nd) -> dict:
+    """A nodedef's own input defaults as parsed values (strings, filenames and shaders left out): what the
+    mapping tests feed the surface and utility conversions."""
+    from mtlx_core.values import parse_value
+
+    out = {}
+    for inp in nd.inputs():
+        if "value" in inp.attrs and inp.type not in ("string", "filename") and not inp.type.endswith("shader"):
+            out[inp.name] = parse_value(inp.type, inp.attrs["value"])
+    return out

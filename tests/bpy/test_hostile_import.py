@@ -220,16 +220,6 @@ GENERATED: dict[str, tuple] = {
 
 # -- helpers ---------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def addon():
-    """The extension registered as Blender registers it, so the operator exists."""
-    pkg = bridge()
-    reset_blender()
-    pkg.register()
-    yield pkg
-    pkg.unregister()
-
-
-@pytest.fixture(scope="module")
 def generated_dir(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("hostile_generated")
 

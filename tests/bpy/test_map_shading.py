@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from tests.bpy.harness import clear_data, import_text, reset_blender
-from tests.conftest import CORPUS, SAMPLES
+from tests.conftest import CORPUS, SAMPLES, nodedef_values
 
 pytestmark = pytest.mark.bpy
 TOL = 1e-4
@@ -93,14 +93,6 @@ def _render(material, shape: str = "PLANE", size: int = 4, samples: int = 4, wor
     return result, np.array(result.pixels, dtype=np.float64).reshape(result.height, result.width, 4)[:, :, :3]
 
 
-def _nodedef_values(nd) -> dict:
-    from mtlx_bridge.mtlx_core.values import parse_value
-
-    out = {}
-    for inp in nd.inputs():
-        if "value" in inp.attrs and inp.type not in ("string", "filename") and not inp.type.endswith("shader"):
-            out[inp.name] = parse_value(inp.type, inp.attrs["value"])
-    return out
 
 
 # -- utility nodes: exact ------------------------------------------------------------------------------------------
@@ -235,7 +227,7 @@ def test_utility_node_is_exact(category, case):
     lib = _library()
     (nd,) = lib.nodedefs_for(category)
     values = _utility_inputs(nd, case)
-    expected = UTILITY[category][0]({**_nodedef_values(nd), **values})
+    expected = UTILITY[category][0]({**nodedef_values(nd), **values})
     for out in nd.outputs():
         text = _multi_output_doc(nd, values, out.name, out.type)
         evaluated = _evaluated(text)
@@ -341,7 +333,7 @@ def test_principled_recipe_computes_the_conversion(model, seed):
             f'type="surfaceshader" nodename="S" /></surfacematerial></materialx>')
     report, result = _import(text)
     assert not report.unsupported
-    want = sf.to_principled(model, {**_nodedef_values(nd), **values})
+    want = sf.to_principled(model, {**nodedef_values(nd), **values})
     assert want, "nothing to compare"
     got = _measure(result.materials["material:M"], "S", sorted(want))
     for ident, value in want.items():

@@ -62,16 +62,6 @@ def copy_real(name: str, folder: Path, texture_as: str | None = None) -> Path:
     return target
 
 
-@pytest.fixture(scope="module")
-def addon():
-    import bpy
-
-    pkg = bridge()
-    reset_blender()
-    pkg.register()
-    yield pkg
-    pkg.unregister()
-    assert not hasattr(bpy.types, "IMPORT_SCENE_OT_materialx")
 
 
 # -- 1. the saved .blend holds what was imported ----------------------------------------------------------------

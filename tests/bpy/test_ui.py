@@ -52,20 +52,6 @@ LIBRARY_DOC = textwrap.dedent("""\
 USES_LIBRARY_DOC = one_node_document("twice", "float", {"in": ("float", "0.25")})
 
 
-@pytest.fixture(scope="module")
-def addon():
-    """The extension registered the way Blender registers it (root package register/unregister)."""
-    import bpy
-
-    pkg = bridge()
-    reset_blender()
-    pkg.register()
-    yield pkg
-    pkg.unregister()
-    assert not any(cls.is_registered for cls in own_classes())
-    assert not hasattr(bpy.types, "IMPORT_SCENE_OT_materialx")
-
-
 @pytest.fixture()
 def fresh(addon):
     reset_blender()

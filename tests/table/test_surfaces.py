@@ -12,6 +12,8 @@ import zlib
 
 import pytest
 
+from tests.conftest import nodedef_values
+
 TOL = 1e-4
 MODEL_NODEDEFS = {"standard_surface": "ND_standard_surface_surfaceshader_100",
                   "open_pbr_surface": "ND_open_pbr_surface_surfaceshader", "gltf_pbr": "ND_gltf_pbr_surfaceshader",
@@ -35,21 +37,13 @@ def _close(got, want, tol: float = TOL) -> bool:
     return all(abs(g - w) <= tol * max(1.0, abs(w)) for g, w in zip(got, want, strict=True))
 
 
-def _nodedef_values(nd) -> dict:
-    from mtlx_bridge.mtlx_core.values import parse_value
-
-    out = {}
-    for inp in nd.inputs():
-        if "value" in inp.attrs and inp.type not in ("string", "filename") and not inp.type.endswith("shader"):
-            out[inp.name] = parse_value(inp.type, inp.attrs["value"])
-    return out
 
 
 # -- pure conversions -----------------------------------------------------------------------------------------
 def test_standard_surface_base_times_base_color():
     sf = _sf()
     nd = _library().nodedefs["ND_standard_surface_surfaceshader_100"]
-    values = {**_nodedef_values(nd), "base": 0.8, "base_color": (1.0, 0.5, 0.25)}
+    values = {**nodedef_values(nd), "base": 0.8, "base_color": (1.0, 0.5, 0.25)}
     got = sf.to_principled("standard_surface", values)
     assert _close(got["Base Color"], (0.8, 0.4, 0.2))
     assert got["Specular IOR Level"] == pytest.approx(0.5)  # specular = 1: Principled's neutral level
@@ -151,7 +145,7 @@ def sf_f0(ior: float) -> float:
 def test_forward_of_inverse_is_identity(model):
     sf = _sf()
     rng = random.Random(zlib.crc32(model.encode()))
-    defaults = _nodedef_values(_library().nodedefs[MODEL_NODEDEFS[model]])
+    defaults = nodedef_values(_library().nodedefs[MODEL_NODEDEFS[model]])
     for _ in range(20):
         p = _principled_sample(rng, model)
         back = sf.to_principled(model, {**defaults, **sf.from_principled(model, p)})
