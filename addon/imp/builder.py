@@ -52,6 +52,7 @@ class TreeBuilder:
         # plan key -> (group, {input name: identifier}, {output name: identifier})
         self._interfaces: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
         self._recipe_groups: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
+        self._missing: set[tuple[str, str]] = set()  # (node type, socket) this Blender lacks, reported once
 
     def build(self, progress: Progress) -> BuildResult:
         count = len(self.plan.trees)
@@ -168,21 +169,33 @@ class TreeBuilder:
             hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
 
-    @staticmethod
-    def _native(tree, recipe: Recipe, overridden: set[str]) -> BuiltNode:
+    def _native(self, tree, recipe: Recipe, overridden: set[str]) -> BuiltNode:
         """A one-node recipe. Its fixed defaults are written only where no value or link replaces them: every
         socket write updates the whole tree (shared FACTS), and most nodes set or link most inputs."""
         spec = recipe.nodes[0]
         node = tree.nodes.new(spec.bl_idname)
         _set_props(node, spec.props)
-        ins = by_identifier(node.inputs)
+        ins = self._present(node, by_identifier(node.inputs), [i for refs in recipe.inputs.values() for _, i in refs]
+                            + list(spec.defaults))
         outs = by_identifier(node.outputs)
         skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
         for ident, value in spec.defaults.items():
-            if ident not in skip:
+            if ident not in skip and ident in ins:
                 ins[ident].default_value = value
-        return BuiltNode(node, inputs={n: [ins[ref[1]] for ref in refs] for n, refs in recipe.inputs.items()},
+        inputs = {n: [ins[r[1]] for r in refs if r[1] in ins] for n, refs in recipe.inputs.items()}
+        return BuiltNode(node, inputs=inputs,
                          outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()})
+
+    def _present(self, node, sockets: dict[str, Any], wanted: list[str]) -> dict[str, Any]:
+        """The node's input sockets by identifier; a socket the recipe wants that this Blender's node lacks (4.5's
+        Glass and Metallic BSDFs have no thin-film inputs) is left out of the recipe, said once per node type."""
+        for ident in dict.fromkeys(w for w in wanted if w not in sockets):
+            key = (node.bl_idname, ident)
+            if key not in self._missing:
+                self._missing.add(key)
+                self.ctx.warn(f"this Blender's {node.bl_idname} has no '{ident}' input: that part of the MaterialX "
+                              "node is left out (the rest of the recipe is built)")
+        return sockets
 
     def _group_node(self, tree, group, in_ids: dict[str, str], out_ids: dict[str, str]) -> BuiltNode:
         node = tree.nodes.new("ShaderNodeGroup")
@@ -210,17 +223,24 @@ class TreeBuilder:
             node = group.nodes.new(spec.bl_idname)
             node.name = spec.key
             _set_props(node, spec.props)
-            ins = by_identifier(node.inputs)
+            wanted = [*spec.defaults, *(ts for _, (tk, ts) in recipe.links if tk == spec.key),
+                      *(i for refs in recipe.inputs.values() for k, i in refs if k == spec.key)]
+            ins = self._present(node, by_identifier(node.inputs), wanted)
             for ident, value in spec.defaults.items():
-                ins[ident].default_value = value
+                if ident in ins:
+                    ins[ident].default_value = value
             made[spec.key] = node
         for (fk, fs), (tk, ts) in recipe.links:
-            group.links.new(by_identifier(made[fk].outputs)[fs], by_identifier(made[tk].inputs)[ts])
+            target = by_identifier(made[tk].inputs).get(ts)
+            if target is not None:
+                group.links.new(by_identifier(made[fk].outputs)[fs], target)
         gin_out = self._map_ids(gin.outputs, in_ids)
         for name, refs in recipe.inputs.items():
             if name in gin_out:
                 for key, ident in refs:
-                    group.links.new(gin_out[name], by_identifier(made[key].inputs)[ident])
+                    target = by_identifier(made[key].inputs).get(ident)
+                    if target is not None:
+                        group.links.new(gin_out[name], target)
         gout_in = self._map_ids(gout.inputs, out_ids)
         for name, (key, ident) in recipe.outputs.items():
             if name in gout_in:
