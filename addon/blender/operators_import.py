@@ -88,10 +88,11 @@ def log_name(path: str) -> str:
     return f"{Path(path).name}{LOG_SUFFIX}"
 
 
-def log_text(report: ImportReport, renamed: dict[str, str] | None = None) -> str:
+def log_text(report: ImportReport) -> str:
     lines = [f"MaterialX import of {report.file}",
              f"{len(report.materials)} material(s), {len(report.node_groups)} node group(s), {report.nodes} nodes, "
              f"nesting depth {report.max_depth}", ""]
+    renamed = report.renamed
     if renamed:  # before the warnings: the panel reads everything after the warnings header as warnings
         lines.append(f"names the file already held, imported under Blender's new name ({len(renamed)}):")
         lines += [f"  {old} -> {new}" for old, new in renamed.items()]
@@ -112,7 +113,7 @@ def log_warnings(text) -> list[str]:
     return [line[4:] for line in lines[start + 1:] if line.startswith("  - ")]
 
 
-def write_log(report: ImportReport, renamed: dict[str, str] | None = None) -> str:
+def write_log(report: ImportReport) -> str:
     """Write (or refresh) the file's log when there is something to say; returns its name or ''."""
     name = log_name(report.file)
     text = bpy.data.texts.get(name)
@@ -120,7 +121,7 @@ def write_log(report: ImportReport, renamed: dict[str, str] | None = None) -> st
         return ""  # renames alone are said in the run's one line
     if text is None:
         text = bpy.data.texts.new(name)
-    text.from_string(log_text(report, renamed))
+    text.from_string(log_text(report))
     for block in imported_datablocks(report):
         block[LOG_PROP] = name
     return name
@@ -241,7 +242,7 @@ class RunSummary:
                          f"nodes, depth {max(r.max_depth for r in reports)}")
         if unsupported:
             parts.append(f"{unsupported} unsupported node(s) kept as placeholders")
-        renamed = [item for o in ok for item in (getattr(o.result, "renamed", None) or {}).items()]
+        renamed = [item for o in ok for item in o.report.renamed.items()]
         if renamed:
             shown = ", ".join(f"'{old}' as '{new}'" for old, new in renamed[:3])
             more = f" and {len(renamed) - 3} more" if len(renamed) > 3 else ""
@@ -369,7 +370,7 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
                     continue
                 keep_imported(outcome.result)
                 try:
-                    outcome.log = write_log(outcome.report, getattr(outcome.result, "renamed", None))
+                    outcome.log = write_log(outcome.report)
                 except Exception as exc:
                     traceback.print_exc()
                     summary.notes.append(f"import log not written ({type(exc).__name__}: {exc})")

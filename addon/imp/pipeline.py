@@ -76,9 +76,9 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     with _rollback_on_failure():
         result = build_plan(plan, ctx, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
     report.warnings += ctx.warnings
-    _report_renames(report, result.renamed)
+    report.renamed.update(result.renamed)  # names the file already held; both are kept (not warnings)
     top_level = [g for k, g in result.groups.items() if is_top_level(k)]
-    text = _source_text(path, doc) if doc.version == read_version else _upgraded_text(doc)
+    text = _source_text(path, doc, upgraded=doc.version != read_version)
     report.source = record_source(text, path, [*result.materials.values(), *top_level])
     report.materials = [m.name for m in result.materials.values()]
     progress(1.0, "done")
@@ -105,13 +105,6 @@ def _report_upgrade(report: ImportReport, issues: list) -> None:
         (report.warnings if issue.severity is not Severity.INFO else report.info).append(str(issue))
 
 
-def _report_renames(report: ImportReport, renamed: dict[str, str]) -> None:
-    """Names Blender changed because the file already held a material or group of that name (both are kept):
-    ``{planned name: name in Blender}`` (``BuildResult.renamed``), copied to the report's ``renamed`` field.
-    Not warnings: importing a file twice is no problem in the document."""
-    report.renamed.update(renamed)
-
-
 def rename_lines(renamed: dict[str, str]) -> list[str]:
     """One line per name Blender changed (the CLI prints them)."""
     return [f"renamed: '{old}' is '{new}' in Blender (the file already held a '{old}'; both are kept)"
@@ -134,21 +127,17 @@ def _rollback_on_failure() -> Iterator[None]:
         raise
 
 
-def _upgraded_text(doc) -> str:
-    """An upgraded document's source record is the upgraded document: what Blender holds is 1.39, and export
-    replaces elements of the record with their export, which must not land in a document of the old version."""
-    from ...mtlx_core.write import to_string
-
-    return to_string(doc)
-
-
-def _source_text(path: str, doc) -> str:
+def _source_text(path: str, doc, upgraded: bool) -> str:
     """The document's text for the source record: the file itself when it is UTF-8 (cheap, and exactly what
-    was read), else our lossless rewrite of it."""
+    was read), else our lossless rewrite of it. An upgraded document's record is the upgraded document: what
+    Blender holds is 1.39, and export replaces elements of the record with their export, which must not land in
+    a document of the old version."""
     from pathlib import Path
 
     from ...mtlx_core.write import to_string
 
+    if upgraded:
+        return to_string(doc)
     try:
         return Path(path).read_bytes().decode("utf-8")
     except (OSError, UnicodeDecodeError):
