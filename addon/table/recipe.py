@@ -11,7 +11,7 @@ Sockets are named by identifier (``Value_001``, ``A_Color``), never by display n
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -60,16 +60,49 @@ def single(bl_idname: str, inputs: Mapping[str, str], outputs: Mapping[str, str]
     )
 
 
-def make_recipe(nodes: list[BNode], inputs: Mapping, outputs: Mapping, links: list, exact: bool = True,
-                note: str = "", hook: str = "") -> Recipe:
-    """A multi-node recipe from plain lists and dicts (frozen here, so table entries stay immutable)."""
-    return Recipe(nodes=tuple(nodes), inputs=MappingProxyType({k: tuple(v) for k, v in inputs.items()}),
-                  outputs=MappingProxyType(dict(outputs)), links=tuple(links), exact=exact, note=note, hook=hook)
+def _ref(ref: str | SocketRef) -> SocketRef:
+    if isinstance(ref, tuple):
+        return ref
+    key, _, socket = ref.partition(".")
+    return key, socket
+
+
+def recipe(nodes: Iterable[BNode], inputs: Mapping[str, Iterable[str | SocketRef]],
+           outputs: Mapping[str, str | SocketRef], links: Iterable[tuple[str | SocketRef, str | SocketRef]] = (),
+           exact: bool = True, note: str = "", hook: str = "") -> Recipe:
+    """A multi-node recipe. Sockets are written ``"key.Identifier"`` (identifiers contain no dots) or as
+    ``(key, identifier)`` pairs; everything is frozen here, so table entries stay immutable."""
+    return Recipe(
+        nodes=tuple(nodes),
+        inputs=MappingProxyType({name: tuple(_ref(r) for r in refs) for name, refs in inputs.items()}),
+        outputs=MappingProxyType({name: _ref(r) for name, r in outputs.items()}),
+        links=tuple((_ref(a), _ref(b)) for a, b in links),
+        exact=exact,
+        note=note,
+        hook=hook,
+    )
 
 
 def bnode(key: str, bl_idname: str, defaults: Mapping | None = None, **props: Any) -> BNode:
     """A recipe node: RNA properties as keywords, fixed socket defaults by identifier."""
     return BNode(key, bl_idname, MappingProxyType(props), MappingProxyType(dict(defaults or {})))
+
+
+def math(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
+    """A Math node; clamping off, since MaterialX never clamps implicitly."""
+    return bnode(key, "ShaderNodeMath", defaults, operation=op, use_clamp=False)
+
+
+def vmath(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
+    return bnode(key, "ShaderNodeVectorMath", defaults, operation=op)
+
+
+def mix(key: str, data_type: str, blend: str = "MIX", defaults: Mapping[str, Any] | None = None) -> BNode:
+    """A Mix node with both clamps off: MaterialX's mix factor is not clamped."""
+    props: dict[str, Any] = {"data_type": data_type, "clamp_factor": False}
+    if data_type == "RGBA":
+        props.update(blend_type=blend, clamp_result=False)
+    return bnode(key, "ShaderNodeMix", defaults, **props)
 
 
 @dataclass(frozen=True)

@@ -20,57 +20,15 @@ not clamped), so single-node recipes take color3 values on vector sockets where 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
-from types import MappingProxyType
-from typing import Any
+from collections.abc import Callable, Mapping
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, bnode, port_types, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, math, mix, port_types, recipe, register, single, vmath
 
 FAMILY = "color"
 VECTORS = frozenset({"color3", "vector2", "vector3"})  # what a Cycles vector/colour link carries exactly
 FOUR = frozenset({"color4", "vector4"})
 RecipeFn = Callable[[NodeDef], "Recipe | None"]
-
-
-# -- recipe construction helpers (shared with color_more.py) ----------------------------------------------------
-def _ro(d: Mapping[str, Any] | None) -> Mapping[str, Any]:
-    return MappingProxyType(dict(d or {}))
-
-
-def _ref(text: str) -> tuple[str, str]:
-    key, _, socket = text.partition(".")
-    return key, socket
-
-
-def math(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
-    """A Math node; clamping off, since MaterialX never clamps implicitly."""
-    return bnode(key, "ShaderNodeMath", defaults, operation=op, use_clamp=False)
-
-
-def vmath(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
-    return bnode(key, "ShaderNodeVectorMath", defaults, operation=op)
-
-
-def mix(key: str, data_type: str, blend: str = "MIX", defaults: Mapping[str, Any] | None = None) -> BNode:
-    """A Mix node with both clamps off: MaterialX's mix factor is not clamped."""
-    props: dict[str, Any] = {"data_type": data_type, "clamp_factor": False}
-    if data_type == "RGBA":
-        props.update(blend_type=blend, clamp_result=False)
-    return bnode(key, "ShaderNodeMix", defaults, **props)
-
-
-def recipe(nodes: Iterable[BNode], inputs: Mapping[str, Iterable[str]], outputs: Mapping[str, str],
-           links: Iterable[tuple[str, str]] = (), exact: bool = True, note: str = "") -> Recipe:
-    """A multi-node recipe written with "key.Socket" references (socket identifiers contain no dots)."""
-    return Recipe(
-        nodes=tuple(nodes),
-        inputs=_ro({name: tuple(_ref(r) for r in refs) for name, refs in inputs.items()}),
-        outputs=_ro({name: _ref(r) for name, r in outputs.items()}),
-        links=tuple((_ref(a), _ref(b)) for a, b in links),
-        exact=exact,
-        note=note,
-    )
 
 
 def decline(nd: NodeDef) -> None:

@@ -12,7 +12,7 @@ texcoords keep z = 0 as the type mapping promises.
 from __future__ import annotations
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, bnode, make_recipe, port_types, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, port_types, recipe, register, single
 
 SPACE_HOOK = "space"
 # MaterialX space names -> Vector Transform spaces. "model" is the object's own space before instancing,
@@ -30,7 +30,7 @@ def _transform(vector_type: str, nd: NodeDef) -> BNode:
 
 
 def _to_space(source: BNode, socket: str, vector_type: str, nd: NodeDef) -> Recipe:
-    return make_recipe([source, _transform(vector_type, nd)], {}, {"out": ("xf", "Vector")},
+    return recipe([source, _transform(vector_type, nd)], {}, {"out": ("xf", "Vector")},
                    [((source.key, socket), ("xf", "Vector"))], hook=SPACE_HOOK)
 
 
@@ -57,7 +57,7 @@ def _bitangent(nd: NodeDef) -> Recipe | None:
     tan = bnode("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
     cross = bnode("cross", "ShaderNodeVectorMath", operation="CROSS_PRODUCT")
     unit = bnode("unit", "ShaderNodeVectorMath", operation="NORMALIZE")
-    return make_recipe([geo, tan, cross, unit, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
+    return recipe([geo, tan, cross, unit, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
                    [(("geo", "Normal"), ("cross", "Vector")), (("tan", "Tangent"), ("cross", "Vector_001")),
                     (("cross", "Vector"), ("unit", "Vector")), (("unit", "Vector"), ("xf", "Vector"))],
                    hook=SPACE_HOOK)
@@ -67,7 +67,7 @@ def _viewdirection(nd: NodeDef) -> Recipe | None:
     # OSL's I points from the eye to the surface; Blender's Incoming points back to the eye.
     geo = bnode("geo", "ShaderNodeNewGeometry")
     neg = bnode("neg", "ShaderNodeVectorMath", {"Scale": -1.0}, operation="SCALE")
-    return make_recipe([geo, neg, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
+    return recipe([geo, neg, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
                    [(("geo", "Incoming"), ("neg", "Vector")), (("neg", "Vector"), ("xf", "Vector"))],
                    hook=SPACE_HOOK)
 
@@ -93,7 +93,7 @@ def _geomcolor(nd: NodeDef) -> Recipe | None:
     if out == "float":
         # The float variant is the first channel; Blender's colour -> float conversion would be a luminance.
         nodes = [bnode("vc", "ShaderNodeVertexColor", layer_name=""), bnode("sep", "ShaderNodeSeparateColor")]
-        return make_recipe(nodes, {}, {"out": ("sep", "Red")}, [(("vc", "Color"), ("sep", "Color"))], hook="uvmap")
+        return recipe(nodes, {}, {"out": ("sep", "Red")}, [(("vc", "Color"), ("sep", "Color"))], hook="uvmap")
     return None
 
 
@@ -118,7 +118,7 @@ def _bump(nd: NodeDef) -> Recipe | None:
     # space; Distance = scale / 16 matches MaterialX where one UV unit spans one Blender unit.
     mul = bnode("mul", "ShaderNodeMath", {"Value_001": 1.0 / 16.0}, operation="MULTIPLY", use_clamp=False)
     bump = bnode("bump", "ShaderNodeBump", {"Strength": 1.0}, invert=False)
-    return make_recipe([mul, bump], {"height": [("bump", "Height")], "scale": [("mul", "Value")],
+    return recipe([mul, bump], {"height": [("bump", "Height")], "scale": [("mul", "Value")],
                                  "normal": [("bump", "Normal")]}, {"out": ("bump", "Normal")},
                    [(("mul", "Value"), ("bump", "Distance"))], exact=False,
                    note="Blender's Bump differentiates the height in object space, MaterialX's in texture space "

@@ -12,7 +12,7 @@ and become placeholders (as do the graphs built on them: unifiednoise2d/3d, rand
 from __future__ import annotations
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, bnode, make_recipe, port_types, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, port_types, recipe, register, single
 
 IMAGE_HOOK = "image"
 
@@ -33,11 +33,11 @@ def _image(nd: NodeDef) -> Recipe | None:
     tex = bnode("tex", "ShaderNodeTexImage")
     sep = bnode("sep", "ShaderNodeSeparateColor", mode="RGB")
     if out == "float":
-        return make_recipe([tex, sep], {"texcoord": [("tex", "Vector")]}, {"out": ("sep", "Red")},
+        return recipe([tex, sep], {"texcoord": [("tex", "Vector")]}, {"out": ("sep", "Red")},
                        [(("tex", "Color"), ("sep", "Color"))], hook=IMAGE_HOOK)
     if out == "vector2":
         comb = bnode("comb", "ShaderNodeCombineXYZ", {"Z": 0.0})
-        return make_recipe([tex, sep, comb], {"texcoord": [("tex", "Vector")]}, {"out": ("comb", "Vector")},
+        return recipe([tex, sep, comb], {"texcoord": [("tex", "Vector")]}, {"out": ("comb", "Vector")},
                        [(("tex", "Color"), ("sep", "Color")), (("sep", "Red"), ("comb", "X")),
                         (("sep", "Green"), ("comb", "Y"))], hook=IMAGE_HOOK)
     return None
@@ -61,16 +61,16 @@ def _ramp(low: str, high: str, axis: str):
     """ramplr/ramptb: mix(low, high, clamp(texcoord.axis, 0, 1)) — the Mix node's clamped factor is exactly that
     (genglsl mx_ramplr_*: ``mix(valuel, valuer, clamp(texcoord.x, 0.0, 1.0))``)."""
 
-    def recipe(nd: NodeDef) -> Recipe | None:
+    def pick(nd: NodeDef) -> Recipe | None:
         found = _mix_node(port_types(nd)[1].get("out", ""))
         if found is None:
             return None
         mix, a, b, result = found
         sep = bnode("sep", "ShaderNodeSeparateXYZ")
-        return make_recipe([sep, mix], {low: [("mix", a)], high: [("mix", b)], "texcoord": [("sep", "Vector")]},
+        return recipe([sep, mix], {low: [("mix", a)], high: [("mix", b)], "texcoord": [("sep", "Vector")]},
                        {"out": ("mix", result)}, [(("sep", axis), ("mix", "Factor_Float"))])
 
-    return recipe
+    return pick
 
 
 def _split(low: str, high: str, axis: str):
@@ -78,21 +78,21 @@ def _split(low: str, high: str, axis: str):
     one pixel's filter width (screen-space derivatives); at a single point it is step(center, x), which is what
     Blender computes: Less Than gives 1 left of the centre, picking `low` there."""
 
-    def recipe(nd: NodeDef) -> Recipe | None:
+    def pick(nd: NodeDef) -> Recipe | None:
         found = _mix_node(port_types(nd)[1].get("out", ""))
         if found is None:
             return None
         mix, a, b, result = found
         sep = bnode("sep", "ShaderNodeSeparateXYZ")
         less = bnode("less", "ShaderNodeMath", operation="LESS_THAN", use_clamp=False)
-        return make_recipe([sep, less, mix],
+        return recipe([sep, less, mix],
                        {low: [("mix", b)], high: [("mix", a)], "center": [("less", "Value_001")],
                         "texcoord": [("sep", "Vector")]},
                        {"out": ("mix", result)},
                        [(("sep", axis), ("less", "Value")), (("less", "Value"), ("mix", "Factor_Float"))],
                        exact=False, note="hard edge: MaterialX antialiases the split over one pixel (aastep)")
 
-    return recipe
+    return pick
 
 
 def _none(nd: NodeDef) -> Recipe | None:
