@@ -32,8 +32,8 @@ on the ``mtlx_core.evaluate`` logger). ``target_colorspace`` and ``target_units`
 (``target_colorspace="none"``: no colour management).
 
 Numbers: values are computed in Python floats (float64), while MaterialX targets compute in float32, so results
-may differ from a renderer's in the 7th significant digit. Texture, noise (other than cell noise), frame/time and
-derivative-based nodes are not constant-evaluable and raise MtlxEvalError naming the blocking node.
+may differ from a renderer's in the 7th significant digit (the noises compute in float32, as MaterialX does:
+mtlx_core/noise.py). Texture, flake noise, frame/time and derivative-based nodes are not constant-evaluable and raise MtlxEvalError naming the blocking node.
 """
 
 from __future__ import annotations
@@ -70,9 +70,7 @@ _GEOMETRIC = frozenset(_GEOMPROP_VALUES) | {"geompropvalue", "geompropvalueunifo
 NOT_CONSTANT: dict[str, str] = {
     **dict.fromkeys(("image", "tiledimage", "latlongimage", "triplanarprojection", "hextiledimage",
                      "hextilednormalmap"), "reads a texture file"),
-    **dict.fromkeys(("noise2d", "noise3d", "fractal2d", "fractal3d", "worleynoise2d", "worleynoise3d",
-                     "unifiednoise2d", "unifiednoise3d", "flake2d", "flake3d"),
-                    "is a Perlin/Worley noise, not reproduced here bit-exactly (MaterialX computes it in float32)"),
+    **dict.fromkeys(("flake2d", "flake3d"), "is a flake noise, which the core doesn't model"),
     **dict.fromkeys(("frame", "time"), "depends on the host application's frame and time"),
     **dict.fromkeys(("heighttonormal", "bump"), "needs screen-space derivatives of its input"),
     "normalmap": "maps a tangent-space normal into world space, which the evaluator doesn't model",

@@ -18,17 +18,18 @@ Formulas follow ``libraries/stdlib/genglsl`` (and genosl where GLSL is undefined
 * ``splitlr``/``splittb`` use ``aastep`` with a zero filter width (a single point has no footprint), which is a
   step: ``texcoord >= center`` selects the right/top value.
 * ``luminance``/``saturate`` use the ``lumacoeffs`` input (default: ACEScg), as the nodedef says.
-* ``cellnoise2d``/``cellnoise3d`` reproduce mx_noise.glsl bit for bit (uint32 hash, float32 final division).
+* The noises (``noise*``, ``fractal*``, ``cellnoise*``, ``worleynoise*``) are mtlx_core/noise.py's float32 port
+  of MaterialX's: cell noise bit for bit, the others within 1e-6 of MaterialX's generated OSL.
 """
 
 from __future__ import annotations
 
 import math
 import operator
-import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from .noise import NOISE_OPS
 from .values import VECTOR_SIZES, Value
 
 
@@ -384,29 +385,6 @@ def _separate(a: Args) -> dict[str, Value]:
     return dict(zip(a.outputs, _channels(a["in"]), strict=False))
 
 
-# -- cell noise (mx_noise.glsl, bit-exact: Bob Jenkins' lookup3 final mix on uint32) -----------------------
-_U32 = 0xFFFFFFFF
-
-
-def _bjfinal(v: list[int]) -> int:
-    # mx_bjfinal on (a, b, c) = v: each step is "v[x] ^= v[y]; v[x] -= rotl32(v[y], k)", in its order.
-    for x, y, k in ((2, 1, 14), (0, 2, 11), (1, 0, 25), (2, 1, 16), (0, 2, 4), (1, 0, 14), (2, 1, 24)):
-        rotated = ((v[y] << k) | (v[y] >> (32 - k))) & _U32
-        v[x] = ((v[x] ^ v[y]) - rotated) & _U32
-    return v[2]
-
-
-def _f32(x: float) -> float:
-    return struct.unpack("f", struct.pack("f", x))[0]
-
-
-def cell_noise(coords: tuple[float, ...]) -> float:
-    """mx_cell_noise_float for 2 or 3 coordinates; the final int -> float division is rounded as float32."""
-    seed = (0xDEADBEEF + (len(coords) << 2) + 13) & _U32
-    bits = _bjfinal([(seed + (math.floor(x) & _U32)) & _U32 for x in coords] + [seed] * (3 - len(coords)))
-    return _f32(_f32(float(bits)) / _f32(float(_U32)))
-
-
 OPS: dict[str, Op] = {
     # math
     "add": _binary(operator.add),
@@ -507,8 +485,7 @@ OPS: dict[str, Op] = {
     "ramp4": lambda a: ew(_mix, ew(_mix, a["valuebl"], a["valuebr"], min(max(a["texcoord"][0], 0.0), 1.0)),
                           ew(_mix, a["valuetl"], a["valuetr"], min(max(a["texcoord"][0], 0.0), 1.0)),
                           min(max(a["texcoord"][1], 0.0), 1.0)),
-    "cellnoise2d": lambda a: cell_noise(a["texcoord"]),
-    "cellnoise3d": lambda a: cell_noise(a["position"]),
+    **NOISE_OPS,  # Perlin, fractal, cell and Worley noise: mtlx_core/noise.py
 }
 
 

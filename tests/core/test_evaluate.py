@@ -394,7 +394,7 @@ def test_every_stdlib_nodedef_evaluates_or_says_why(stdlib):
             if size and size > 1:
                 assert isinstance(result.value, tuple) and len(result.value) == size, nd.getName()
             evaluated.add(nd.getNodeString())
-    assert {"image", "noise2d", "fractal3d", "time"} <= refused
+    assert {"image", "flake2d", "time"} <= refused
     assert {"ramp", "ramp4", "checkerboard", "randomcolor", "colorcorrect", "place2d", "switch", "creatematrix",
             "transformmatrix", "geomcolor", "texcoord", "splitlr"} <= evaluated
     assert not evaluated & refused  # a category is either modelled or not
@@ -530,7 +530,7 @@ def test_texture_inside_an_implementation_graph_is_reported_at_the_instance(stdl
 
 
 @pytest.mark.parametrize(("body", "message"), [
-    (node("noise2d", "float", ("texcoord", "vector2", "0, 0")), "not constant-evaluable: noise2d"),
+    (node("flake2d", "float", ("texcoord", "vector2", "0, 0")), "not constant-evaluable: flake2d"),
     (node("frobnicate", "float"), "no matching nodedef and no operator"),
     (node("standard_surface", "surfaceshader"), "closure"),
     ('<add name="a" type="float"><input name="in1" type="float" nodename="b" /></add>'

@@ -1,12 +1,11 @@
 """Textures and procedurals: image (Image Texture node, loaded by the "image" build hook), the linear ramps and
-splits, and explicit entries for the categories left to their library nodegraphs or left unsupported.
+splits, and explicit entries for the categories left to their library nodegraphs.
 
 Image wrappers (tiledimage, gltf_image, gltf_colorimage, gltf_normalmap, gltf_iridescence_thickness,
 UsdUVTexture, triplanarprojection) expand from their library nodegraphs around ``image``: the graphs keep
 MaterialX's own uv transforms exactly, and each instance gets its own copy with its file baked in (plan.py).
-MaterialX's noises (noise2d/3d, fractal3d, cellnoise2d/3d, worleynoise2d/3d) are specific hash-based
-functions; Blender's Noise, Voronoi and White Noise textures are different functions, so they are not mapped
-and become placeholders (as do the graphs built on them: unifiednoise2d/3d, randomcolor).
+The noises themselves are the noise family (noise.py); the graphs built on them (unifiednoise2d/3d,
+randomcolor) expand from their library nodegraphs like the patterns.
 """
 
 from __future__ import annotations
@@ -101,7 +100,6 @@ def _none(nd: NodeDef) -> Recipe | None:
 
 _GRAPH = "library nodegraph (wraps image: MaterialX's uv transforms kept exactly)"
 _PATTERN = "library nodegraph"
-_NOISE = "unsupported: MaterialX's noise is not Blender's; no exact node recipe"
 
 
 def register_family() -> None:
@@ -116,9 +114,8 @@ def register_family() -> None:
               "UsdUVTexture", "triplanarprojection")
     patterns = ("ramp", "ramp_gradient", "ramp4", "checkerboard", "circle", "cloverleaf", "hexagon", "line",
                 "grid", "crosshatch", "tiledcircles", "tiledcloverleafs", "tiledhexagons")
-    noises = ("noise2d", "noise3d", "fractal3d", "cellnoise2d", "cellnoise3d", "worleynoise2d", "worleynoise3d",
-              "unifiednoise2d", "unifiednoise3d", "randomcolor")
+    noise_graphs = ("unifiednoise2d", "unifiednoise3d", "randomcolor")
     entries += [Entry(c, _none, family="texture", doc=_GRAPH) for c in graphs]
     entries += [Entry(c, _none, family="texture", doc=_PATTERN) for c in patterns]
-    entries += [Entry(c, _none, family="texture", doc=_NOISE) for c in noises]
+    entries += [Entry(c, _none, family="texture", doc=_PATTERN) for c in noise_graphs]
     register(*entries)
