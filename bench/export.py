@@ -1,7 +1,7 @@
 """Export speed, measured side by side in one run: our MaterialX export of the 5,000-node nested benchmark
 material, and of a small Principled material against Blender's own C++ MaterialX export.
 
-1. The nested document of bench/import.py (default 5,000 nodes in 50 graphs, 10 chains nested 5 deep) is
+1. The nested document of bench/common.py (default 5,000 nodes in 50 graphs, 10 chains nested 5 deep) is
    imported; a material sums the outputs of its ten top-level graphs (Math Add) into an Emission, and that
    material is exported. Printed: the whole ``export_materialx``, and its floor, ``gather`` alone (reading the
    trees through bpy, which any exporter pays): the ratio export / gather says how far above that floor we are.
@@ -18,26 +18,11 @@ Usage: python bench/export.py [--nodes 5000] [--per-graph 100] [--depth 5] [--re
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
-import runpy
 import statistics
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def _load(name: str, path: Path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def load_bridge():
-    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
+from common import ROOT, arguments, generate, load_bridge, timed  # this script's folder is first on sys.path
 
 
 def _material(name: str):
@@ -115,18 +100,8 @@ def one_triangle(mat):
     return obj
 
 
-def timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
-
-
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--nodes", type=int, default=5000)
-    parser.add_argument("--per-graph", type=int, default=100)
-    parser.add_argument("--depth", type=int, default=5)
-    parser.add_argument("--repeat", type=int, default=3, help="runs of the nested export")
+    parser = arguments(__doc__, repeat_help="runs of the nested export")
     parser.add_argument("--repeat-small", type=int, default=25, help="runs of each small-material export")
     args = parser.parse_args()
 
@@ -141,8 +116,7 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="mtlx_bench_export_"))
 
     # 1. the nested benchmark material
-    bench_import = _load("bench_import", ROOT / "bench" / "import.py")
-    text, spec = bench_import.generate(args.nodes, args.per_graph, args.depth)
+    text, spec = generate(args.nodes, args.per_graph, args.depth)
     source = tmp / "nested.mtlx"
     source.write_text(text)
     bpy.ops.wm.read_factory_settings(use_empty=True)

@@ -14,11 +14,12 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
 
 from ...mtlx_core.model import NodeDef
+from ...mtlx_core.values import Value
 
 SocketRef = tuple[str, str]  # (node key inside the recipe, socket identifier)
+PropValue = str | float | int | bool  # an RNA property of a recipe node (operation, data_type, label, …)
 _EMPTY: Mapping = MappingProxyType({})
 
 
@@ -28,8 +29,8 @@ class BNode:
 
     key: str
     bl_idname: str
-    props: Mapping[str, Any] = field(default_factory=dict)  # RNA properties set before linking (operation, …)
-    defaults: Mapping[str, Any] = field(default_factory=dict)  # input socket identifier -> fixed default_value
+    props: Mapping[str, PropValue] = field(default_factory=dict)  # RNA properties set before linking (operation, …)
+    defaults: Mapping[str, Value] = field(default_factory=dict)  # input socket identifier -> fixed default_value
 
 
 @dataclass(frozen=True)
@@ -47,8 +48,9 @@ class Recipe:
         return len(self.nodes) == 1 and all(len(v) == 1 for v in self.inputs.values())
 
 
-def single(bl_idname: str, inputs: Mapping[str, str], outputs: Mapping[str, str], props: Mapping[str, Any] = _EMPTY,
-           defaults: Mapping[str, Any] = _EMPTY, exact: bool = True, note: str = "", hook: str = "") -> Recipe:
+def single(bl_idname: str, inputs: Mapping[str, str], outputs: Mapping[str, str],
+           props: Mapping[str, PropValue] = _EMPTY, defaults: Mapping[str, Value] = _EMPTY, exact: bool = True,
+           note: str = "", hook: str = "") -> Recipe:
     """A recipe made of one native node: the common case."""
     return Recipe(
         nodes=(BNode("n", bl_idname, MappingProxyType(dict(props)), MappingProxyType(dict(defaults))),),
@@ -83,23 +85,28 @@ def recipe(nodes: Iterable[BNode], inputs: Mapping[str, Iterable[str | SocketRef
     )
 
 
-def bnode(key: str, bl_idname: str, defaults: Mapping | None = None, **props: Any) -> BNode:
+def bnode(key: str, bl_idname: str, defaults: Mapping[str, Value] | None = None, **props: PropValue) -> BNode:
     """A recipe node: RNA properties as keywords, fixed socket defaults by identifier."""
     return BNode(key, bl_idname, MappingProxyType(props), MappingProxyType(dict(defaults or {})))
 
 
-def math(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
+def math(key: str, op: str, defaults: Mapping[str, Value] | None = None) -> BNode:
     """A Math node; clamping off, since MaterialX never clamps implicitly."""
     return bnode(key, "ShaderNodeMath", defaults, operation=op, use_clamp=False)
 
 
-def vmath(key: str, op: str, defaults: Mapping[str, Any] | None = None) -> BNode:
+def vmath(key: str, op: str, defaults: Mapping[str, Value] | None = None) -> BNode:
     return bnode(key, "ShaderNodeVectorMath", defaults, operation=op)
 
 
-def mix(key: str, data_type: str, blend: str = "MIX", defaults: Mapping[str, Any] | None = None) -> BNode:
-    """A Mix node with both clamps off: MaterialX's mix factor is not clamped."""
-    props: dict[str, Any] = {"data_type": data_type, "clamp_factor": False}
+def mix(key: str, data_type: str, blend: str = "MIX", defaults: Mapping[str, Value] | None = None,
+        factor_mode: str = "") -> BNode:
+    """A Mix node with both clamps off: MaterialX's mix factor is not clamped. ``factor_mode`` (UNIFORM or
+    NON_UNIFORM, a per-channel factor) for the VECTOR data type."""
+    props: dict[str, PropValue] = {"data_type": data_type}
+    if factor_mode:
+        props["factor_mode"] = factor_mode
+    props["clamp_factor"] = False
     if data_type == "RGBA":
         props.update(blend_type=blend, clamp_result=False)
     return bnode(key, "ShaderNodeMix", defaults, **props)

@@ -9,7 +9,7 @@ standard-library nodes.
 
 ``expansion`` gives all the nodes a native node is, which the export passes (exp/passes.py, for export and
 publish alike) write with ``record``; ``reverse_node`` one record (like the importer's ``mtlx_*`` properties)
-for what they leave native. ``selecting_props``: the RNA properties gather records for all this.
+for what they leave native. ``selecting_props`` (reverse_index.py): the RNA properties gather records for all this.
 
 The Principled BSDF is ``open_pbr_surface`` (or ``standard_surface``): unlinked inputs become the values
 surfaces.from_principled gives, linked ones carry their link where the conversion is the identity or a
@@ -21,17 +21,16 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields
 
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Input, Node, NodeDef
 from ...mtlx_core.values import CLOSURE_TYPES, Value, format_value, parse_value, values_equal
 from ..exp.records import GNode, GSocket, Record, SocketValue
 from . import surfaces as sf
-from .recipe import Recipe, port_types, recipe_for
+from .recipe import Recipe, port_types
+from .reverse_index import candidates, selecting_props  # noqa: F401  (selecting_props: exp/ imports it here)
 from .reverse_nodes import (
     NO_EQUIVALENT,
-    PROPS_READ,
     SPECIAL,
     Expansion,
     Feed,
@@ -45,50 +44,8 @@ from .reverse_nodes import (
 )
 from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
-# Names a gathered node holds as fields of its own (a recipe labels a node through its ``label`` property).
-_RECORD_FIELDS = frozenset(f.name for f in fields(GNode))
-
-
-@dataclass(frozen=True)
-class _Reverse:
-    """The table read backwards against one library: its one-node recipes by Blender node type, and every RNA
-    property any recipe sets."""
-
-    library: Library
-    recipes: dict[str, list[tuple[NodeDef, Recipe]]]
-    props: frozenset[str]
-
-
-# A pure function of the library (and the table): kept per library like recipe.recipe_for's recipes. What one
-# export learns about its nodes lives in its ExportContext.cache (see reverse_node's memo), not here.
-_INDEX: dict[int, _Reverse] = {}
 # Categories that compute the same as a plainer one on the same Blender node: the plainer wins a tie.
 _ROUNDABOUT = frozenset({"inside", "invert", "not", "or", "and", "blur", "dot", "convert", "constant", "plus"})
-
-
-def _reverse(library: Library) -> _Reverse:
-    hit = _INDEX.get(id(library))
-    if hit is None or hit.library is not library:
-        index: dict[str, list[tuple[NodeDef, Recipe]]] = {}
-        props: set[str] = set()
-        for nd in library.nodedefs.values():
-            try:
-                recipe = recipe_for(nd)
-            except (KeyError, ValueError, TypeError):
-                continue  # an entry that can't build this variant simply doesn't map it
-            if recipe is None:
-                continue
-            props.update(k for bn in recipe.nodes for k in bn.props)
-            if recipe.is_single:
-                index.setdefault(recipe.nodes[0].bl_idname, []).append((nd, recipe))
-        hit = _INDEX[id(library)] = _Reverse(library, index, frozenset(props - _RECORD_FIELDS))
-    return hit
-
-
-def selecting_props(library: Library) -> frozenset[str]:
-    """The RNA properties gather records on a node (where it has them): every one a recipe of the table sets
-    (the reverse table matches on them) and those the special mappings read (reverse_nodes.PROPS_READ)."""
-    return _reverse(library).props | PROPS_READ
 
 
 def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> float:
@@ -133,7 +90,7 @@ def table_expansion(node: GNode, library: Library) -> Expansion | None:
     if clamped:
         props["use_clamp"] = False
     best: tuple[float, NodeDef, Recipe] | None = None
-    for nd, recipe in _reverse(library).recipes.get(node.bl_idname, []):
+    for nd, recipe in candidates(library, node.bl_idname):
         if any(props.get(k) != v for k, v in recipe.nodes[0].props.items()) or not _faithful(node, recipe):
             continue
         score = _score(node, nd, recipe)

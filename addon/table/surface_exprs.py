@@ -1,7 +1,7 @@
 """A small expression language for parameter conversions: one tree, two readings.
 
 ``evaluate`` computes an Expr in Python exactly as Blender's math nodes would (safe division and power,
-component-wise vectors, broadcast floats); ``families/shading_utils.ExprCompiler`` compiles the same tree into
+component-wise vectors, broadcast floats); ``recipe_builder.RecipeBuilder`` compiles the same tree into
 those nodes. surfaces.py writes every conversion in it, so the documented formula, the tested Python function
 and the Blender recipe are one object. Pure Python.
 """
@@ -9,9 +9,8 @@ and the Blender recipe are one object. Pure Python.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 Num = float | tuple[float, ...]
 LUMA_REC709 = (0.2126, 0.7152, 0.0722)  # MaterialX default luma coefficients (lin_rec709)
@@ -27,35 +26,41 @@ class Expr:
     op: str
     args: tuple = ()
 
-    def __add__(self, o: Any) -> Expr:
+    def __add__(self, o: ExprLike) -> Expr:
         return Expr("add", (self, E(o)))
 
-    def __radd__(self, o: Any) -> Expr:
+    def __radd__(self, o: ExprLike) -> Expr:
         return Expr("add", (E(o), self))
 
-    def __sub__(self, o: Any) -> Expr:
+    def __sub__(self, o: ExprLike) -> Expr:
         return Expr("sub", (self, E(o)))
 
-    def __rsub__(self, o: Any) -> Expr:
+    def __rsub__(self, o: ExprLike) -> Expr:
         return Expr("sub", (E(o), self))
 
-    def __mul__(self, o: Any) -> Expr:
+    def __mul__(self, o: ExprLike) -> Expr:
         return Expr("mul", (self, E(o)))
 
-    def __rmul__(self, o: Any) -> Expr:
+    def __rmul__(self, o: ExprLike) -> Expr:
         return Expr("mul", (E(o), self))
 
-    def __truediv__(self, o: Any) -> Expr:
+    def __truediv__(self, o: ExprLike) -> Expr:
         return Expr("div", (self, E(o)))
 
-    def __rtruediv__(self, o: Any) -> Expr:
+    def __rtruediv__(self, o: ExprLike) -> Expr:
         return Expr("div", (E(o), self))
 
-    def __pow__(self, o: Any) -> Expr:
+    def __pow__(self, o: ExprLike) -> Expr:
         return Expr("pow", (self, E(o)))
 
 
-def E(v: Any) -> Expr:  # noqa: N802  (short: it wraps every literal in the tables)
+# What E() wraps: an Expr, a number, or a vector of numbers (a tuple or list).
+ExprLike = Expr | float | Sequence[float]
+# Input values an Expr is evaluated on: numbers and vectors (vector2 gains z = 0).
+InputValue = float | Sequence[float]
+
+
+def E(v: ExprLike) -> Expr:  # noqa: N802  (short: it wraps every literal in the tables)
     """Wrap a constant (float or 3-tuple) as an Expr; Exprs pass through."""
     if isinstance(v, Expr):
         return v
@@ -68,44 +73,44 @@ def I(name: str) -> Expr:  # noqa: E743, N802  (reads like the input it names)
     return Expr("in", (name,))
 
 
-def op(name: str, *args: Any) -> Expr:
+def op(name: str, *args: ExprLike) -> Expr:
     return Expr(name, tuple(E(a) for a in args))
 
 
-def lerp(a: Any, b: Any, t: Any) -> Expr:
+def lerp(a: ExprLike, b: ExprLike, t: ExprLike) -> Expr:
     return op("lerp", a, b, t)
 
 
-def minimum(a: Any, b: Any) -> Expr:
+def minimum(a: ExprLike, b: ExprLike) -> Expr:
     return op("min", a, b)
 
 
-def maximum(a: Any, b: Any) -> Expr:
+def maximum(a: ExprLike, b: ExprLike) -> Expr:
     return op("max", a, b)
 
 
-def clamp(a: Any, lo: Any = 0.0, hi: Any = 1.0) -> Expr:
+def clamp(a: ExprLike, lo: ExprLike = 0.0, hi: ExprLike = 1.0) -> Expr:
     return minimum(maximum(a, lo), hi)
 
 
-def select(cond: Any, if_true: Any, if_false: Any) -> Expr:
+def select(cond: ExprLike, if_true: ExprLike, if_false: ExprLike) -> Expr:
     """cond is 0 or 1 (from lt/gt): picks exactly one branch."""
     return lerp(if_false, if_true, cond)
 
 
-def lt(a: Any, b: Any) -> Expr:
+def lt(a: ExprLike, b: ExprLike) -> Expr:
     return op("lt", a, b)
 
 
-def gt(a: Any, b: Any) -> Expr:
+def gt(a: ExprLike, b: ExprLike) -> Expr:
     return op("gt", a, b)
 
 
-def max3(a: Any) -> Expr:
+def max3(a: ExprLike) -> Expr:
     return maximum(maximum(op("x", a), op("y", a)), op("z", a))
 
 
-def luminance(a: Any) -> Expr:
+def luminance(a: ExprLike) -> Expr:
     return op("dot", a, LUMA_REC709)
 
 
@@ -165,7 +170,8 @@ _FLOAT_OPS: dict[str, Callable[..., float]] = {
 }
 
 
-def evaluate(e: Expr, values: Mapping[str, Any], memo: dict[int, Any] | None = None) -> Num | None:
+def evaluate(e: Expr, values: Mapping[str, InputValue | None], memo: dict[int, Num | None] | None = None
+             ) -> Num | None:
     """The value of an expression, computed as Blender's nodes compute it (safe division, safe power, vectors
     component-wise, floats broadcast). None when it reads an input without a value or needs the geometry."""
     memo = {} if memo is None else memo
@@ -174,7 +180,7 @@ def evaluate(e: Expr, values: Mapping[str, Any], memo: dict[int, Any] | None = N
     return memo[id(e)]
 
 
-def _evaluate(e: Expr, values: Mapping[str, Any], memo: dict[int, Any]) -> Num | None:
+def _evaluate(e: Expr, values: Mapping[str, InputValue | None], memo: dict[int, Num | None]) -> Num | None:
     if e.op == "in":
         v = values.get(e.args[0])
         if v is None:

@@ -3,7 +3,7 @@
 Pure Python. Each surface model (standard_surface, open_pbr_surface, gltf_pbr, UsdPreviewSurface,
 disney_principled) is a table ``Principled socket -> Expr`` over the model's MaterialX inputs, plus an inverse
 (Principled values -> model inputs) for the exporter. The same Expr (surface_exprs.py) is evaluated in Python
-(the forward function the tests check) and compiled to Blender math nodes by ``families/shading_utils.py`` (the
+(the forward function the tests check) and compiled to Blender math nodes by ``recipe_builder.py`` (the
 recipe), so the two can't drift apart.
 
 The models differ from Principled by design, so every mapping is approximate (``SurfaceModel.approximations``
@@ -24,15 +24,16 @@ Blender facts the formulas rely on (Cycles ``svm/closure.h``, Blender 4.2-5.0):
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 from .surface_exprs import (  # noqa: F401  (re-exported: the conversions' vocabulary)
     LUMA_REC709,
     E,
     Expr,
+    ExprLike,
     I,
+    InputValue,
     Num,
     clamp,
     evaluate,
@@ -49,12 +50,13 @@ from .surface_exprs import (  # noqa: F401  (re-exported: the conversions' vocab
     select,
 )
 
+Scalar = Expr | float  # the conversions compute on numbers (the tests, export) and on Exprs (the recipes) alike
 MX_FLOAT_EPS = 1e-8  # M_FLOAT_EPS of MaterialX's shader libraries
 BLENDER_ANISO_SCALE = 0.9  # Principled/Metallic: aspect = sqrt(1 - 0.9 * anisotropic)
 
 
 # -- scalar conversions, each with its inverse --------------------------------------------------------------
-def ior_to_f0(ior: Any) -> Any:
+def ior_to_f0(ior: Scalar) -> Scalar:
     """Normal-incidence reflectance of a dielectric: ((n - 1) / (n + 1))² (Fresnel; MaterialX mx_ior_to_f0)."""
     if isinstance(ior, Expr):
         r = (ior - 1.0) / (ior + 1.0)
@@ -68,7 +70,7 @@ def f0_to_ior(f0: float) -> float:
     return (1.0 + s) / (1.0 - s)
 
 
-def mx_anisotropy_to_blender(aniso: Any) -> Any:
+def mx_anisotropy_to_blender(aniso: Scalar) -> Scalar:
     """MaterialX roughness_anisotropy (aspect = sqrt(1 - a)) -> Blender Anisotropic (aspect = sqrt(1 - 0.9 b)):
     b = a / 0.9, exact for a <= 0.9 (Blender saturates beyond; MaterialX goes to 0.98)."""
     return clamp(E(aniso) / BLENDER_ANISO_SCALE) if isinstance(aniso, Expr) else min(max(aniso / 0.9, 0.0), 1.0)
@@ -78,7 +80,7 @@ def blender_anisotropy_to_mx(b: float) -> float:
     return BLENDER_ANISO_SCALE * min(max(b, 0.0), 1.0)
 
 
-def alpha_to_blender(alpha: Any) -> tuple[Any, Any, Any]:
+def alpha_to_blender(alpha: Expr | Sequence[float]) -> tuple[Scalar, Scalar, Scalar]:
     """MaterialX BSDF roughness (alpha_x, alpha_y, already squared) -> Blender (Roughness, Anisotropic, Rotation).
 
     Blender: alpha_x·alpha_y = r⁴ and alpha_y/alpha_x = 1 - 0.9·b, with alpha_x along the tangent; so
@@ -102,7 +104,7 @@ def blender_to_alpha(roughness: float, anisotropic: float = 0.0, rotation: float
     return (small, big) if abs(rotation - 0.25) < 1e-6 else (big, small)
 
 
-def oren_nayar_classic_to_fon(sigma: Any) -> Any:
+def oren_nayar_classic_to_fon(sigma: Scalar) -> Scalar:
     """Classic Oren-Nayar sigma (MaterialX oren_nayar_diffuse_bsdf, energy_compensation=false; standard_surface
     diffuse_roughness) -> Fujii/EON sigma (Blender Diffuse Roughness). Both are A + B·s/t (Oren & Nayar 1994,
     qualitative form; Fujii 2012), so matching the ratio B/A keeps the lobe's shape:
@@ -125,7 +127,7 @@ def fon_to_oren_nayar_classic(ratio: float) -> float:
     return math.sqrt(min(roots))
 
 
-def openpbr_roughness_to_blender(roughness: Any, aniso: Any) -> tuple[Any, Any]:
+def openpbr_roughness_to_blender(roughness: Scalar, aniso: Scalar) -> tuple[Scalar, Scalar]:
     """OpenPBR anisotropy (open_pbr_anisotropy: alpha_t = r²·sqrt(2/(1+(1-a)²)), alpha_b = (1-a)·alpha_t) ->
     Blender (Roughness, Anisotropic): same aspect alpha_b/alpha_t = 1 - a = 1 - 0.9·b and same product, so
     b = a/0.9 and r_b = r·(2(1-a)/(1+(1-a)²))^¼. Exact for a <= 0.9 (clamped there)."""
@@ -140,7 +142,7 @@ def blender_roughness_to_openpbr(r_b: float, b: float) -> tuple[float, float]:
     return r_b / (2.0 * inv / (1.0 + inv * inv)) ** 0.25, a
 
 
-def openpbr_coat_roughening(spec_r: Any, coat_r: Any, coat_w: Any) -> Any:
+def openpbr_coat_roughening(spec_r: Scalar, coat_r: Scalar, coat_w: Scalar) -> Scalar:
     """The base roughness OpenPBR's graph uses under a coat: mix(r, min(1, 2·rc⁴ + r⁴)^¼, coat_weight)."""
     if isinstance(spec_r, Expr) or isinstance(coat_r, Expr):
         return lerp(spec_r, minimum(1.0, 2.0 * E(coat_r) ** 4.0 + E(spec_r) ** 4.0) ** 0.25, coat_w)
@@ -161,11 +163,11 @@ def openpbr_coat_unroughening(effective: float, coat_r: float, coat_w: float) ->
 CHIANG_SQRT_PI_8 = math.sqrt(math.pi / 8.0)  # Cycles scales the azimuthal logistic s by it; MaterialX doesn't
 
 
-def _sqrt(v: Any) -> Any:
+def _sqrt(v: Scalar) -> Scalar:
     return op("sqrt", v) if isinstance(v, Expr) else math.sqrt(max(v, 0.0))
 
 
-def _poly_inverse(target: Any, a1: float, a2: float, a_n: float, n: int, steps: int = 5) -> Any:
+def _poly_inverse(target: Scalar, a1: float, a2: float, a_n: float, n: int, steps: int = 5) -> Scalar:
     """x in [0, 1] with a1·x + a2·x² + a_n·xⁿ = target: the quadratic's root capped at 1, then Newton steps on
     the whole polynomial (convex, and the start lies above the answer, so Newton approaches from above)."""
     x = (_sqrt(a1 * a1 + 4.0 * a2 * target) - a1) / (2.0 * a2)
@@ -176,14 +178,14 @@ def _poly_inverse(target: Any, a1: float, a2: float, a_n: float, n: int, steps: 
     return x
 
 
-def chiang_variance_to_blender(v: Any) -> Any:
+def chiang_variance_to_blender(v: Scalar) -> Scalar:
     """MaterialX chiang_hair_bsdf roughness.x (longitudinal variance v = (0.726 l + 0.812 l² + 3.7 l²⁰)², the
     mapping of chiang_hair_roughness and of Cycles) -> Blender Principled Hair Roughness l."""
     return clamp(_poly_inverse(_sqrt(v), 0.726, 0.812, 3.7, 20)) if isinstance(v, Expr) else \
         min(max(_poly_inverse(math.sqrt(max(v, 0.0)), 0.726, 0.812, 3.7, 20), 0.0), 1.0)
 
 
-def chiang_scale_to_blender(s: Any) -> Any:
+def chiang_scale_to_blender(s: Scalar) -> Scalar:
     """MaterialX roughness.y (azimuthal s = 0.265 a + 1.194 a² + 5.372 a²²) -> Blender Radial Roughness a,
     whose s Cycles multiplies by sqrt(pi/8)."""
     inv = _poly_inverse(s / CHIANG_SQRT_PI_8, 0.265, 1.194, 5.372, 22)
@@ -197,7 +199,7 @@ def blender_hair_to_chiang(roughness: float, radial: float) -> tuple[float, floa
     return v, s
 
 
-def cuticle_angle_to_offset(cuticle: Any) -> Any:
+def cuticle_angle_to_offset(cuticle: Scalar) -> Scalar:
     """MaterialX cuticle_angle in [0, 1] means alpha = cuticle·π - π/2 radians; Blender's Offset is alpha."""
     return (cuticle - 0.5) * math.pi
 
@@ -221,7 +223,7 @@ UNLIT_TARGETS: dict[tuple[str, str], Expr] = {
 class SurfaceModel:
     category: str
     targets: Mapping[str, Expr]  # Principled socket identifier -> expression over the model's inputs
-    inverse: Callable[[Mapping[str, Any]], dict[str, Any]]  # Principled socket values -> model input values
+    inverse: Callable[[Mapping[str, Num]], dict[str, Num]]  # Principled socket values -> model input values
     dropped: Mapping[str, str] = field(default_factory=dict)  # model input -> why Principled can't show it
     approximations: tuple[str, ...] = ()
     source: str = ""
@@ -231,7 +233,8 @@ class SurfaceModel:
         return "; ".join(self.approximations) + ("; ignored: " + ", ".join(self.dropped) if self.dropped else "")
 
 
-def _lobe_color(diffuse: Any, sss: Any, sss_w: Any, trans: Any, trans_w: Any, metal: Any, metal_w: Any) -> Expr:
+def _lobe_color(diffuse: ExprLike, sss: ExprLike, sss_w: ExprLike, trans: ExprLike, trans_w: ExprLike,
+                metal: ExprLike, metal_w: ExprLike) -> Expr:
     """Principled's one Base Color for the stacked lobes, blended by the lobe weights (exact at 0 and 1)."""
     return lerp(lerp(lerp(diffuse, sss, sss_w), trans, trans_w), metal, metal_w)
 
@@ -240,7 +243,7 @@ def _grey(v: float) -> tuple[float, float, float]:
     return (float(v),) * 3
 
 
-def _rgb(v: Any) -> tuple[float, float, float]:
+def _rgb(v: Sequence[float]) -> tuple[float, float, float]:
     return tuple(float(c) for c in tuple(v)[:3])
 
 
@@ -283,7 +286,7 @@ _SS_TARGETS = {
 }
 
 
-def _ss_inverse(p: Mapping[str, Any]) -> dict[str, Any]:
+def _ss_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     bc = _rgb(p["Base Color"])
     return {
         "base": 1.0, "base_color": bc, "metalness": p["Metallic"],
@@ -344,7 +347,7 @@ _OP_TARGETS = {
 }
 
 
-def _op_inverse(p: Mapping[str, Any]) -> dict[str, Any]:
+def _op_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     bc = _rgb(p["Base Color"])
     r_eff, aniso = blender_roughness_to_openpbr(p["Roughness"], p["Anisotropic"])
     return {
@@ -397,7 +400,7 @@ _GL_TARGETS = {
 }
 
 
-def _gl_inverse(p: Mapping[str, Any]) -> dict[str, Any]:
+def _gl_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     tint = _rgb(p["Sheen Tint"])
     return {
         "base_color": _rgb(p["Base Color"]), "metallic": p["Metallic"], "roughness": p["Roughness"],
@@ -438,7 +441,7 @@ _USD_TARGETS = {
 }
 
 
-def _usd_inverse(p: Mapping[str, Any]) -> dict[str, Any]:
+def _usd_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     plain = abs(p["Specular IOR Level"] - 0.5) < 1e-9 and all(abs(c - 1.0) < 1e-9 for c in _rgb(p["Specular Tint"]))
     f0 = ior_to_f0(p["IOR"]) * 2.0 * p["Specular IOR Level"]
     return {
@@ -476,7 +479,7 @@ _DP_TARGETS = {
 }
 
 
-def _dp_inverse(p: Mapping[str, Any]) -> dict[str, Any]:
+def _dp_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     bc = _rgb(p["Base Color"])
 
     def tint_amount(tint: tuple[float, ...]) -> float:
@@ -549,7 +552,7 @@ MODELS: dict[str, SurfaceModel] = {
 }
 
 
-def to_principled(category: str, values: Mapping[str, Any]) -> dict[str, Num]:
+def to_principled(category: str, values: Mapping[str, InputValue | None]) -> dict[str, Num]:
     """Principled BSDF socket values for a surface model's input values (pass every input: defaults too).
     Sockets whose inputs have no value (normals) or that need geometry are left out."""
     out: dict[str, Num] = {}
@@ -560,7 +563,7 @@ def to_principled(category: str, values: Mapping[str, Any]) -> dict[str, Num]:
     return out
 
 
-def from_principled(category: str, principled: Mapping[str, Any]) -> dict[str, Any]:
+def from_principled(category: str, principled: Mapping[str, Num]) -> dict[str, Num]:
     """The model's input values that give these Principled values back (for export). Not every Principled
     material is reachable from every model: see each model's inverse for the domain where
     to_principled(from_principled(p)) == p."""

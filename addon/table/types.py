@@ -23,6 +23,7 @@ SOCKET_TYPES: dict[str, str] = {
     "vector4": "NodeSocketVector",
 }
 SHADER_SOCKET = "NodeSocketShader"
+SCALAR_TYPES = frozenset({"float", "integer", "boolean"})  # one-float sockets (Float, Int, Bool)
 # Blender socket kind (socket.type) -> the MaterialX type it reads back as on export.
 MTLX_TYPE_OF_SOCKET: dict[str, str] = {
     "VALUE": "float",

@@ -48,14 +48,23 @@ def _library():
     return load_library()
 
 
-def _swept() -> list[str]:
+# Exact mappings that expand through an approximate one: their values are another random field, by design.
+THROUGH_APPROXIMATE = {
+    "ND_randomfloat_float": "its nodegraph uses cellnoise2d, mapped approximately (White Noise: another hash)",
+    "ND_randomfloat_integer": "its nodegraph uses cellnoise2d, mapped approximately (White Noise: another hash)",
+}
+
+
+def _swept() -> list:
     lib = _library()
     names = []
     for category in CATEGORIES:
         for nd in lib.nodedefs_for(category):
             types = [o.type for o in nd.outputs()]
             if types and all(t in SHOWN for t in types):
-                names.append(nd.name)
+                why = THROUGH_APPROXIMATE.get(nd.name)
+                names.append(nd.name if why is None else
+                             pytest.param(nd.name, marks=pytest.mark.xfail(strict=True, reason=why)))
     return names
 
 

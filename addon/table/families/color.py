@@ -260,7 +260,7 @@ def _srgb_decode() -> tuple[list[BNode], list[str], list[tuple[str, str]], str]:
              vmath("pw", "POWER", {"Vector_001": (2.4,) * 3}), vmath("d", "SUBTRACT", {"Vector_001": (0.04045,) * 3}),
              vmath("sg", "SIGN"), vmath("k", "MULTIPLY_ADD", {"Vector_001": (0.5,) * 3, "Vector_002": (0.5,) * 3}),
              vmath("above", "FLOOR"),
-             bnode("sel", "ShaderNodeMix", data_type="VECTOR", factor_mode="NON_UNIFORM", clamp_factor=False)]
+             mix("sel", "VECTOR", factor_mode="NON_UNIFORM")]
     links = [("bias.Vector", "pos.Vector"), ("pos.Vector", "sc.Vector"), ("sc.Vector", "pw.Vector"),
              ("d.Vector", "sg.Vector"), ("sg.Vector", "k.Vector"), ("k.Vector", "above.Vector"),
              ("lin.Vector", "sel.A_Vector"), ("pw.Vector", "sel.B_Vector"), ("above.Vector", "sel.Factor_Vector")]

@@ -12,7 +12,7 @@ texcoords keep z = 0 as the type mapping promises.
 from __future__ import annotations
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, bnode, port_types, recipe, register, single
+from ..recipe import BNode, Entry, Recipe, bnode, math, port_types, recipe, register, single, vmath
 
 SPACE_HOOK = "space"
 # MaterialX space names -> Vector Transform spaces. "model" is the object's own space before instancing,
@@ -55,8 +55,8 @@ def _bitangent(nd: NodeDef) -> Recipe | None:
     # no MikkTSpace sign, so mirrored UV islands read the same way in both.
     geo = bnode("geo", "ShaderNodeNewGeometry")
     tan = bnode("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
-    cross = bnode("cross", "ShaderNodeVectorMath", operation="CROSS_PRODUCT")
-    unit = bnode("unit", "ShaderNodeVectorMath", operation="NORMALIZE")
+    cross = vmath("cross", "CROSS_PRODUCT")
+    unit = vmath("unit", "NORMALIZE")
     return recipe([geo, tan, cross, unit, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
                    [(("geo", "Normal"), ("cross", "Vector")), (("tan", "Tangent"), ("cross", "Vector_001")),
                     (("cross", "Vector"), ("unit", "Vector")), (("unit", "Vector"), ("xf", "Vector"))],
@@ -66,7 +66,7 @@ def _bitangent(nd: NodeDef) -> Recipe | None:
 def _viewdirection(nd: NodeDef) -> Recipe | None:
     # OSL's I points from the eye to the surface; Blender's Incoming points back to the eye.
     geo = bnode("geo", "ShaderNodeNewGeometry")
-    neg = bnode("neg", "ShaderNodeVectorMath", {"Scale": -1.0}, operation="SCALE")
+    neg = vmath("neg", "SCALE", {"Scale": -1.0})
     return recipe([geo, neg, _transform("VECTOR", nd)], {}, {"out": ("xf", "Vector")},
                    [(("geo", "Incoming"), ("neg", "Vector")), (("neg", "Vector"), ("xf", "Vector"))],
                    hook=SPACE_HOOK)
@@ -116,7 +116,7 @@ def _bump(nd: NodeDef) -> Recipe | None:
     # MaterialX's bump is normalmap(heighttonormal(height)): screen-space height slopes in texture space with a
     # 1/16 Sobel factor, tangent-space normal scaled by `scale`. Blender's Bump measures slopes in object
     # space; Distance = scale / 16 matches MaterialX where one UV unit spans one Blender unit.
-    mul = bnode("mul", "ShaderNodeMath", {"Value_001": 1.0 / 16.0}, operation="MULTIPLY", use_clamp=False)
+    mul = math("mul", "MULTIPLY", {"Value_001": 1.0 / 16.0})
     bump = bnode("bump", "ShaderNodeBump", {"Strength": 1.0}, invert=False)
     return recipe([mul, bump], {"height": [("bump", "Height")], "scale": [("mul", "Value")],
                                  "normal": [("bump", "Normal")]}, {"out": ("bump", "Normal")},

@@ -1,8 +1,9 @@
 """Math: arithmetic, rounding, trigonometry, powers, clamps and vector products, exact to MaterialX.
 
 Blender's Math node computes what MaterialX's float nodes do, but its vector counterparts don't cover everything,
-so this module also has a small recipe builder (``RecipeBuilder``) that makes per-component and multi-node
-recipes readable. The traps it guards against, each measured with Cycles:
+so most recipes here are built with the table's recipe builder (``recipe_builder.RecipeBuilder``), which makes
+per-component and multi-node recipes readable. The traps this module guards against, each measured with
+Cycles:
 
 * Vector Math MODULO is truncated (fmod); MaterialX ``modulo`` is floored: ``x - y*floor(x/y)``.
 * Math ROUND is ``floor(x + 0.5)``; MaterialX ``round`` rounds halves away from zero (OSL/C ``round``).
@@ -24,134 +25,18 @@ its sockets, and a multi-node recipe (a shared group) gets them as its interface
 from __future__ import annotations
 
 import math as pymath
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from types import MappingProxyType
-from typing import Any
+from collections.abc import Callable
 
 from ....mtlx_core.model import NodeDef
-from ....mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
-from ..recipe import BNode, Entry, Recipe, SocketRef, port_types, register
+from ..recipe import Entry, Recipe, SocketRef, port_types, register
+from ..recipe_builder import Operand, RecipeBuilder
+from ..surface_exprs import I
+from ..types import SCALAR_TYPES
 
-SCALAR_TYPES = frozenset({"float", "integer", "boolean"})
 # Channels Blender computes for each vector-like type (its sockets hold 3 floats).
 CHANNELS = {"vector2": 2, "vector3": 3, "color3": 3, "color4": 3, "vector4": 3}
 LOSSY_TYPES = frozenset({"color4", "vector4"})
 LOSSY_NOTE = "Blender sockets carry three channels, so the 4th (alpha or w) is dropped"
-
-# Socket identifiers whose default_value is a 3D vector or an RGBA colour; every other mapped socket is a float.
-_VECTOR_SOCKETS = frozenset({"Vector", "Vector_001", "Vector_002", "A_Vector", "B_Vector", "Factor_Vector",
-                             "Center", "Axis", "Rotation"})
-_COLOR_SOCKETS = frozenset({"A_Color", "B_Color", "Color"})
-_NO_DEFAULT_NODES = frozenset({"NodeReroute"})  # its socket retypes itself; it holds no value anyway
-
-
-@dataclass(frozen=True)
-class In:
-    """An operand read from the MaterialX input of this name."""
-
-    name: str
-
-
-Operand = In | tuple | float | int | bool  # In, a (node key, output identifier) SocketRef, or a constant
-
-
-def _is_ref(x: Any) -> bool:
-    return isinstance(x, tuple) and len(x) == 2 and isinstance(x[0], str)
-
-
-def socket_value(identifier: str, value: Value) -> Value:
-    """A MaterialX value (or constant) shaped for a Blender input socket: float, 3D vector or RGBA."""
-    if identifier in _VECTOR_SOCKETS or identifier in _COLOR_SOCKETS:
-        width = 4 if identifier in _COLOR_SOCKETS else 3
-        if not isinstance(value, tuple):
-            return (float(value),) * 3 + ((1.0,) if width == 4 else ())  # a float broadcasts, as a link does
-        padded = tuple(float(v) for v in value[:3]) + (0.0,) * (3 - min(len(value), 3))
-        return padded + ((float(value[3]) if len(value) > 3 else 1.0,) if width == 4 else ())
-    return float(value[0]) if isinstance(value, tuple) else float(value)
-
-
-def nodedef_default(nd: NodeDef, name: str) -> Value | None:
-    port = nd.input(name)
-    if port is None or port.type in CLOSURE_TYPES or "value" not in port.attrs:
-        return None
-    try:
-        return parse_value(port.type, port.attrs["value"])
-    except MtlxValueError:
-        return None
-
-
-class RecipeBuilder:
-    """Collects the nodes of one recipe. Node methods return the SocketRef of the node's main output."""
-
-    def __init__(self, nd: NodeDef):
-        self.nd = nd
-        self.ins, self.outs = port_types(nd)
-        self._nodes: list[BNode] = []
-        self._links: list[tuple[SocketRef, SocketRef]] = []
-        self._inputs: dict[str, list[SocketRef]] = {}
-
-    def node(self, bl_idname: str, props: Mapping[str, Any] | None = None, **wires: Operand) -> str:
-        key = f"n{len(self._nodes)}"
-        defaults: dict[str, Any] = {}
-        for ident, src in wires.items():
-            if isinstance(src, In):
-                self._inputs.setdefault(src.name, []).append((key, ident))
-                value = nodedef_default(self.nd, src.name)
-                if value is not None and bl_idname not in _NO_DEFAULT_NODES:
-                    defaults[ident] = socket_value(ident, value)
-            elif _is_ref(src):
-                self._links.append((src, (key, ident)))
-            else:
-                defaults[ident] = socket_value(ident, src)
-        self._nodes.append(BNode(key, bl_idname, MappingProxyType(dict(props or {})), MappingProxyType(defaults)))
-        return key
-
-    def math(self, op: str, a: Operand, b: Operand | None = None, c: Operand | None = None) -> SocketRef:
-        wires = {k: v for k, v in (("Value", a), ("Value_001", b), ("Value_002", c)) if v is not None}
-        return self.node("ShaderNodeMath", {"operation": op, "use_clamp": False}, **wires), "Value"
-
-    def vmath(self, op: str, a: Operand, b: Operand | None = None, c: Operand | None = None,
-              output: str = "Vector") -> SocketRef:
-        wires = {k: v for k, v in (("Vector", a), ("Vector_001", b), ("Vector_002", c)) if v is not None}
-        return self.node("ShaderNodeVectorMath", {"operation": op}, **wires), output
-
-    def mix(self, mtype: str, factor: Operand, a: Operand, b: Operand, per_channel: bool = False) -> SocketRef:
-        """Blender Mix: ``a`` at factor 0, ``b`` at factor 1, unclamped (measured exact at 0 and 1)."""
-        if mtype in SCALAR_TYPES:
-            props, suffix = {"data_type": "FLOAT", "clamp_factor": False}, "Float"
-        else:  # colours too: Color sockets clamp constants to >= 0, Vector sockets don't (and have per-channel)
-            props = {"data_type": "VECTOR", "factor_mode": "NON_UNIFORM" if per_channel else "UNIFORM",
-                     "clamp_factor": False}
-            suffix = "Vector"
-        fac = "Factor_Vector" if per_channel else "Factor_Float"
-        wires = {fac: factor, f"A_{suffix}": a, f"B_{suffix}": b}
-        return self.node("ShaderNodeMix", props, **wires), f"Result_{suffix}"
-
-    def label(self, ref: SocketRef, text: str) -> None:
-        """Give a recipe node a header label (an RNA property, set like the others)."""
-        i = next(i for i, n in enumerate(self._nodes) if n.key == ref[0])
-        node = self._nodes[i]
-        self._nodes[i] = BNode(node.key, node.bl_idname, MappingProxyType({**node.props, "label": text}),
-                               node.defaults)
-
-    def zero_z(self, ref: SocketRef) -> SocketRef:
-        """Keep the vector2 convention (z = 0) after an operation that would set z."""
-        return self.vmath("MULTIPLY", ref, (1.0, 1.0, 0.0))
-
-    def separate(self, src: Operand, channels: int) -> list[SocketRef]:
-        key = self.node("ShaderNodeSeparateXYZ", Vector=src)
-        return [(key, s) for s in ("X", "Y", "Z")[:channels]]
-
-    def combine(self, parts: list[Operand]) -> SocketRef:
-        return self.node("ShaderNodeCombineXYZ", **dict(zip(("X", "Y", "Z"), parts, strict=False))), "Vector"
-
-    def recipe(self, outputs: Mapping[str, SocketRef], exact: bool = True, note: str = "", hook: str = "") -> Recipe:
-        if not exact and not note:
-            raise ValueError("an inexact recipe needs a note saying why")
-        inputs = MappingProxyType({k: tuple(v) for k, v in self._inputs.items()})
-        return Recipe(nodes=tuple(self._nodes), inputs=inputs, outputs=MappingProxyType(dict(outputs)),
-                      links=tuple(self._links), exact=exact, note=note, hook=hook)
 
 
 def finish(b: RecipeBuilder, ref: SocketRef, out_type: str, hook: str = "") -> Recipe:
@@ -170,9 +55,9 @@ def componentwise(b: RecipeBuilder, names: tuple[str, ...], channels: int, scala
     parts: dict[str, list[Operand]] = {}
     for name in names:
         if b.ins[name] in SCALAR_TYPES:
-            parts[name] = [In(name)] * channels
+            parts[name] = [I(name)] * channels
         else:
-            parts[name] = list(b.separate(In(name), channels))
+            parts[name] = list(b.separate(I(name), channels))
     return b.combine([scalar(b, {n: parts[n][i] for n in names}) for i in range(channels)])
 
 
@@ -191,7 +76,7 @@ def elementwise(names: tuple[str, ...], scalar: Scalar, vector: Vector | None = 
         if len(outs) != 1 or any(n not in ins for n in names):
             return None
         b = RecipeBuilder(nd)
-        operands: dict[str, Operand] = {n: In(n) for n in names}
+        operands: dict[str, Operand] = {n: I(n) for n in names}
         if out in SCALAR_TYPES:
             if any(ins[n] not in SCALAR_TYPES for n in names):
                 return None
@@ -265,7 +150,7 @@ def _reduce(op: str, names: tuple[str, ...], output: str) -> Callable[[NodeDef],
         if any(ins.get(n) not in ("vector2", "vector3", "vector4") for n in names) or len(outs) != 1:
             return None
         b = RecipeBuilder(nd)
-        return finish(b, b.vmath(op, *(In(n) for n in names), output=output), outs["out"])
+        return finish(b, b.vmath(op, *(I(n) for n in names), output=output), outs["out"])
 
     return recipe
 
@@ -280,7 +165,7 @@ def _closure_add(nd: NodeDef) -> Recipe | None:
     if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") != outs["out"]:
         return None
     b = RecipeBuilder(nd)
-    key = b.node("ShaderNodeAddShader", Shader=In("in1"), Shader_001=In("in2"))
+    key = b.node("ShaderNodeAddShader", Shader=I("in1"), Shader_001=I("in2"))
     return b.recipe({"out": (key, "Shader")})
 
 
@@ -291,7 +176,7 @@ def _closure_multiply(nd: NodeDef) -> Recipe | None:
     if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") != "float":
         return None
     b = RecipeBuilder(nd)
-    key = b.node("ShaderNodeMixShader", Fac=In("in2"), Shader_001=In("in1"))
+    key = b.node("ShaderNodeMixShader", Fac=I("in2"), Shader_001=I("in1"))
     return b.recipe({"out": (key, "Shader")}, exact=False, note=CLAMPED_NOTE)
 
 

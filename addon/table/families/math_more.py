@@ -16,17 +16,19 @@ nodes), since shader trees have no matrix sockets.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import Entry, Recipe, port_types, register
-from .math import CHANNELS, CLAMPED_NOTE, SCALAR_TYPES, SHADER_CLOSURES, In, RecipeBuilder, finish
+from ..recipe import Entry, Recipe, SocketRef, port_types, register
+from ..recipe_builder import Operand, RecipeBuilder
+from ..surface_exprs import I
+from ..types import SCALAR_TYPES
+from .math import CHANNELS, CLAMPED_NOTE, SHADER_CLOSURES, finish
 
 
 # -- conditionals -------------------------------------------------------------------------------------------
-def _selector(b: RecipeBuilder, category: str) -> tuple[Any, bool]:
+def _selector(b: RecipeBuilder, category: str) -> tuple[SocketRef, bool]:
     """(0/1 factor, whether 1 means in1)."""
-    v1, v2 = In("value1"), In("value2")
+    v1, v2 = I("value1"), I("value2")
     if category == "ifgreater":
         return b.math("GREATER_THAN", v1, v2), True
     if category == "ifgreatereq":
@@ -46,14 +48,14 @@ def _conditional(category: str) -> Callable[[NodeDef], Recipe | None]:
             return finish(b, factor if picks_in1 else b.math("SUBTRACT", 1.0, factor), out)
         if out not in SCALAR_TYPES and out not in CHANNELS:
             return None
-        a, c = (In("in2"), In("in1")) if picks_in1 else (In("in1"), In("in2"))
+        a, c = (I("in2"), I("in1")) if picks_in1 else (I("in1"), I("in2"))
         return finish(b, b.mix(out, factor, a, c), out)
 
     return recipe
 
 
 # -- logic (booleans arrive as 0/1) ------------------------------------------------------------------------
-def _logic(build: Callable[[RecipeBuilder], Any]) -> Callable[[NodeDef], Recipe | None]:
+def _logic(build: Callable[[RecipeBuilder], SocketRef]) -> Callable[[NodeDef], Recipe | None]:
     def recipe(nd: NodeDef) -> Recipe | None:
         ins, outs = port_types(nd)
         if outs.get("out") != "boolean" or any(t != "boolean" for t in ins.values()):
@@ -75,16 +77,16 @@ def _mix(nd: NodeDef) -> Recipe | None:
     out = outs.get("out")
     b = RecipeBuilder(nd)
     if out in SHADER_CLOSURES and ins.get("mix") == "float":
-        key = b.node("ShaderNodeMixShader", Fac=In("mix"), Shader=In("bg"), Shader_001=In("fg"))
+        key = b.node("ShaderNodeMixShader", Fac=I("mix"), Shader=I("bg"), Shader_001=I("fg"))
         return b.recipe({"out": (key, "Shader")}, exact=False, note=CLAMPED_NOTE)
     if out == "displacementshader" and ins.get("mix") == "float":
         # The shading family's displacement is the Displacement node's vector (offset times scale).
-        return b.recipe({"out": b.mix("vector3", In("mix"), In("bg"), In("fg"))}, exact=False,
+        return b.recipe({"out": b.mix("vector3", I("mix"), I("bg"), I("fg"))}, exact=False,
                         note=DISPLACEMENT_NOTE)
     if out not in CHANNELS and out != "float":
         return None
     per_channel = ins.get("mix") != "float"
-    return finish(b, b.mix(out, In("mix"), In("bg"), In("fg"), per_channel=per_channel), out)
+    return finish(b, b.mix(out, I("mix"), I("bg"), I("fg"), per_channel=per_channel), out)
 
 
 # -- dot: an organisational pass-through ----------------------------------------------------------------------
@@ -97,12 +99,12 @@ def _dot(nd: NodeDef) -> Recipe | None:
     out = outs.get("out", "")
     b = RecipeBuilder(nd)
     if out in SHADER_CLOSURES or out == "lightshader":
-        key = b.node("NodeReroute", {"socket_idname": "NodeSocketShader"}, Input=In("in"))
+        key = b.node("NodeReroute", {"socket_idname": "NodeSocketShader"}, Input=I("in"))
         return b.recipe({"out": (key, "Output")})
     if out in SCALAR_TYPES:
-        ref = b.math("ADD", In("in"), 0.0)
+        ref = b.math("ADD", I("in"), 0.0)
     elif out in CHANNELS or out == "displacementshader":  # displacement: the Displacement node's vector
-        ref = b.vmath("ADD", In("in"), (0.0, 0.0, 0.0))
+        ref = b.vmath("ADD", I("in"), (0.0, 0.0, 0.0))
     else:
         return None  # strings, filenames and matrices are not sockets
     b.label(ref, "dot")
@@ -110,26 +112,29 @@ def _dot(nd: NodeDef) -> Recipe | None:
 
 
 # -- rotations ----------------------------------------------------------------------------------------------
+def _rotation(nd: NodeDef, rotation_type: str, **axis: Operand) -> Recipe:
+    """Vector Rotate, inverted, by ``amount`` degrees."""
+    b = RecipeBuilder(nd)
+    angle = b.math("RADIANS", I("amount"))
+    key = b.node("ShaderNodeVectorRotate", {"rotation_type": rotation_type, "invert": True}, Vector=I("in"), **axis,
+                 Angle=angle)
+    return finish(b, (key, "Vector"), b.outs["out"])
+
+
 def _rotate2d(nd: NodeDef) -> Recipe | None:
-    ins, outs = port_types(nd)
+    ins, _ = port_types(nd)
     if ins.get("in") != "vector2" or ins.get("amount") != "float":
         return None
-    b = RecipeBuilder(nd)
     # MaterialX turns clockwise by `amount` degrees: Blender's Z rotation inverted. z stays 0.
-    key = b.node("ShaderNodeVectorRotate", {"rotation_type": "Z_AXIS", "invert": True}, Vector=In("in"),
-                 Angle=b.math("RADIANS", In("amount")))
-    return finish(b, (key, "Vector"), outs["out"])
+    return _rotation(nd, "Z_AXIS")
 
 
 def _rotate3d(nd: NodeDef) -> Recipe | None:
-    ins, outs = port_types(nd)
+    ins, _ = port_types(nd)
     if ins.get("in") != "vector3" or ins.get("axis") != "vector3":
         return None
-    b = RecipeBuilder(nd)
     # mx_rotate_vector3 uses cross(v, axis), i.e. Rodrigues' formula for -amount: Blender's rotation inverted.
-    key = b.node("ShaderNodeVectorRotate", {"rotation_type": "AXIS_ANGLE", "invert": True}, Vector=In("in"),
-                 Axis=In("axis"), Angle=b.math("RADIANS", In("amount")))
-    return finish(b, (key, "Vector"), outs["out"])
+    return _rotation(nd, "AXIS_ANGLE", Axis=I("axis"))
 
 
 # -- normal map ---------------------------------------------------------------------------------------------
@@ -143,15 +148,13 @@ def _normalmap(nd: NodeDef) -> Recipe | None:
     if ins.get("in") != "vector3" or ins.get("scale") not in ("float", "vector2"):
         return None
     b = RecipeBuilder(nd)
-    decoded = b.vmath("MULTIPLY_ADD", In("in"), (2.0, 2.0, 2.0), (-1.0, -1.0, -1.0))
-    nonzero = b.math("GREATER_THAN", b.vmath("DOT_PRODUCT", In("in"), In("in"), output="Value"), 0.0)
+    decoded = b.vmath("MULTIPLY_ADD", I("in"), (2.0, 2.0, 2.0), (-1.0, -1.0, -1.0))
+    nonzero = b.math("GREATER_THAN", b.vmath("DOT_PRODUCT", I("in"), I("in"), output="Value"), 0.0)
     x, y, z = b.separate(b.mix("vector3", nonzero, (0.0, 0.0, 1.0), decoded), 3)
-    sx, sy = (In("scale"), In("scale")) if ins["scale"] == "float" else b.separate(In("scale"), 2)
-    along_t = b.node("ShaderNodeVectorMath", {"operation": "SCALE"}, Vector=In("tangent"), Scale=b.math(
-        "MULTIPLY", x, sx)), "Vector"
-    along_b = b.node("ShaderNodeVectorMath", {"operation": "SCALE"}, Vector=In("bitangent"), Scale=b.math(
-        "MULTIPLY", y, sy)), "Vector"
-    along_n = b.node("ShaderNodeVectorMath", {"operation": "SCALE"}, Vector=In("normal"), Scale=z), "Vector"
+    sx, sy = (I("scale"), I("scale")) if ins["scale"] == "float" else b.separate(I("scale"), 2)
+    along_t = b.vmath("SCALE", I("tangent"), Scale=b.math("MULTIPLY", x, sx))
+    along_b = b.vmath("SCALE", I("bitangent"), Scale=b.math("MULTIPLY", y, sy))
+    along_n = b.vmath("SCALE", I("normal"), Scale=z)
     total = b.vmath("ADD", b.vmath("ADD", along_t, along_b), along_n)
     return finish(b, b.vmath("NORMALIZE", total), "vector3")
 
@@ -168,7 +171,7 @@ def _transform(vector_type: str) -> Callable[[NodeDef], Recipe | None]:
             return None
         b = RecipeBuilder(nd)
         key = b.node("ShaderNodeVectorTransform", {"vector_type": vector_type, "convert_from": "WORLD",
-                                                   "convert_to": "WORLD"}, Vector=In("in"))
+                                                   "convert_to": "WORLD"}, Vector=I("in"))
         return finish(b, (key, "Vector"), outs["out"], hook=TRANSFORM_HOOK)
 
     return recipe
@@ -186,10 +189,10 @@ ENTRIES = (
     Entry("ifgreater", _conditional("ifgreater"), doc="Greater Than selects in1 or in2 through a Mix"),
     Entry("ifgreatereq", _conditional("ifgreatereq"), doc="Less Than selects in2 or in1 through a Mix"),
     Entry("ifequal", _conditional("ifequal"), doc="strict equality: not less and not greater"),
-    Entry("and", _logic(lambda b: b.math("MULTIPLY", In("in1"), In("in2"))), doc="Math Multiply of 0/1"),
-    Entry("or", _logic(lambda b: b.math("MAXIMUM", In("in1"), In("in2"))), doc="Math Maximum of 0/1"),
-    Entry("not", _logic(lambda b: b.math("SUBTRACT", 1.0, In("in"))), doc="1 - in"),
-    Entry("xor", _logic(lambda b: b.math("ABSOLUTE", b.math("SUBTRACT", In("in1"), In("in2")))), doc="|a - b|"),
+    Entry("and", _logic(lambda b: b.math("MULTIPLY", I("in1"), I("in2"))), doc="Math Multiply of 0/1"),
+    Entry("or", _logic(lambda b: b.math("MAXIMUM", I("in1"), I("in2"))), doc="Math Maximum of 0/1"),
+    Entry("not", _logic(lambda b: b.math("SUBTRACT", 1.0, I("in"))), doc="1 - in"),
+    Entry("xor", _logic(lambda b: b.math("ABSOLUTE", b.math("SUBTRACT", I("in1"), I("in2")))), doc="|a - b|"),
     Entry("mix", _mix, doc="Mix (bg = A, fg = B), Mix Shader for closures"),
     Entry("dot", _dot, doc="Add 0 labelled dot; a Reroute for closures"),
     Entry("rotate2d", _rotate2d, doc="Vector Rotate about Z, inverted"),

@@ -22,38 +22,24 @@ Decisions (each Entry's doc repeats its own):
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any
 
 from ....mtlx_core.model import NodeDef
-from ....mtlx_core.values import MtlxValueError, parse_value
+from ....mtlx_core.values import Value
 from .. import surfaces as sf
-from ..recipe import Entry, Recipe, SocketRef, port_types, register, single
-from ..surfaces import E, I, clamp, gt, lerp, op, select
-from ..types import SHADER_SOCKET, socket_type, to_socket_value
-from .shading_utils import ExprCompiler, utility_entries
+from ..recipe import Entry, PropValue, Recipe, SocketRef, port_types, register, single
+from ..recipe_builder import RecipeBuilder, input_default
+from ..surfaces import E, Expr, ExprLike, I, clamp, gt, lerp, op, select
+from .shading_utils import utility_entries
 
 HOOK = "mtlx_shading"  # per-instance scatter_mode variants (addon/imp/hooks.py)
 # Principled BSDF socket identifier -> feed kind ("c" colour, "v" vector, "f" float).
 PRINCIPLED_KINDS = {"Base Color": "c", "Specular Tint": "c", "Coat Tint": "c", "Sheen Tint": "c",
                     "Emission Color": "c", "Subsurface Radius": "v", "Normal": "v", "Tangent": "v",
                     "Coat Normal": "v"}
-def _nd_default(nd: NodeDef, name: str, kind: str) -> Any:
-    inp = nd.input(name)
-    if inp is None or inp.attrs.get("value") is None or socket_type(inp.type) in (None, SHADER_SOCKET):
-        return None
-    try:
-        value = to_socket_value(inp.type, parse_value(inp.type, inp.attrs["value"]))
-    except MtlxValueError:
-        return None
-    if kind == "v" and isinstance(value, tuple):
-        return tuple(value[:3])
-    if kind == "c" and isinstance(value, tuple):
-        return (*value[:3], 1.0)  # a vector3 default on an RGBA socket (Vector Displacement's Vector)
-    return value
 
 
 def _native(bl_idname: str, inputs: Mapping[str, tuple[str, str]], outputs: Mapping[str, str],
-            props: Mapping[str, Any] | None = None, fixed: Mapping[str, Any] | None = None, exact: bool = True,
+            props: Mapping[str, PropValue] | None = None, fixed: Mapping[str, Value] | None = None, exact: bool = True,
             note: str = "") -> Callable[[NodeDef], Recipe | None]:
     """A one-node recipe whose unset inputs take the nodedef's defaults (a Blender node has its own)."""
 
@@ -63,7 +49,7 @@ def _native(bl_idname: str, inputs: Mapping[str, tuple[str, str]], outputs: Mapp
             return None
         defaults = dict(fixed or {})
         for name, (ident, kind) in inputs.items():
-            value = _nd_default(nd, name, kind)
+            value = input_default(nd, name, kind)
             if value is not None:
                 defaults[ident] = value
         return single(bl_idname, {k: v[0] for k, v in inputs.items()}, outputs, props=props or {},
@@ -72,11 +58,7 @@ def _native(bl_idname: str, inputs: Mapping[str, tuple[str, str]], outputs: Mapp
     return recipe
 
 
-def _built(nd: NodeDef, b: ExprCompiler, outputs: Mapping[str, Any], exact: bool, note: str) -> Recipe:
-    return b.recipe(outputs, exact=exact, note=note, hook=HOOK)
-
-
-def _weighted(b: ExprCompiler, shader: SocketRef) -> SocketRef:
+def _weighted(b: RecipeBuilder, shader: SocketRef) -> SocketRef:
     """MaterialX weight: a Mix Shader between nothing and the closure."""
     key = b.node("ShaderNodeMixShader", key="weight")
     b.feed(I("weight"), key, "Fac", "f")
@@ -84,37 +66,37 @@ def _weighted(b: ExprCompiler, shader: SocketRef) -> SocketRef:
     return (key, "Shader")
 
 
-def _closure(build: Callable[[ExprCompiler], SocketRef], exact: bool = False, note: str = "",
+def _closure(build: Callable[[RecipeBuilder], SocketRef], exact: bool = False, note: str = "",
              weighted: bool = True) -> Callable[[NodeDef], Recipe | None]:
     def recipe(nd: NodeDef) -> Recipe | None:
-        b = ExprCompiler(port_types(nd)[0])
+        b = RecipeBuilder(nd, input_defaults=False)
         out = build(b)
         if weighted:
             out = _weighted(b, out)
-        return _built(nd, b, {nd.outputs()[0].name: out}, exact, note)
+        return b.recipe({nd.outputs()[0].name: out}, exact=exact, note=note, hook=HOOK)
 
     return recipe
 
 
-def _feed_all(b: ExprCompiler, key: str, feeds: Mapping[str, tuple[Any, str]]) -> None:
+def _feed_all(b: RecipeBuilder, key: str, feeds: Mapping[str, tuple[ExprLike, str]]) -> None:
     for socket, (expr, kind) in feeds.items():
         b.feed(expr, key, socket, kind)
 
 
-def tangent_or_default(tangent: Any) -> Any:
+def tangent_or_default(tangent: ExprLike) -> Expr:
     """An unconnected tangent input arrives in a group as (0, 0, 0), which makes Cycles' anisotropic closures
     black; Blender's own default tangent (Geometry > Tangent) stands in for it, as for an unlinked socket."""
     return select(gt(op("length", tangent), 0.5), tangent, op("geo_tangent"))
 
 
-def _microfacet_feeds(alpha: Any) -> dict[str, tuple[Any, str]]:
+def _microfacet_feeds(alpha: ExprLike) -> dict[str, tuple[ExprLike, str]]:
     rough, aniso, rotation = sf.alpha_to_blender(E(alpha))
     return {"Roughness": (rough, "f"), "Anisotropic": (aniso, "f"), "Anisotropic Rotation": (rotation, "f"),
             "Normal": (I("normal"), "v"), "Tangent": (tangent_or_default(I("tangent")), "v")}
 
 
 # -- BSDFs ----------------------------------------------------------------------------------------------------
-def _oren_nayar(b: ExprCompiler) -> SocketRef:
+def _oren_nayar(b: RecipeBuilder) -> SocketRef:
     key = b.node("ShaderNodeBsdfDiffuse", key="bsdf")
     # Blender's roughness is the Fujii/EON sigma: MaterialX's with energy_compensation; else converted.
     rough = lerp(sf.oren_nayar_classic_to_fon(I("roughness")), I("roughness"), I("energy_compensation"))
@@ -122,19 +104,19 @@ def _oren_nayar(b: ExprCompiler) -> SocketRef:
     return (key, "BSDF")
 
 
-def _burley(b: ExprCompiler) -> SocketRef:
+def _burley(b: RecipeBuilder) -> SocketRef:
     key = b.node("ShaderNodeBsdfDiffuse", key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Roughness": (I("roughness"), "f"), "Normal": (I("normal"), "v")})
     return (key, "BSDF")
 
 
-def _translucent(b: ExprCompiler) -> SocketRef:
+def _translucent(b: RecipeBuilder) -> SocketRef:
     key = b.node("ShaderNodeBsdfTranslucent", key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Normal": (I("normal"), "v")})
     return (key, "BSDF")
 
 
-def _transmission_branches(b: ExprCompiler, color: Any, ior: Any, thin_film: bool) -> None:
+def _transmission_branches(b: RecipeBuilder, color: ExprLike, ior: ExprLike, thin_film: bool) -> None:
     """T: Refraction BSDF (no Fresnel); RT: Glass BSDF. Both isotropic: roughness is the alpha mean."""
     rough = sf.alpha_to_blender(I("roughness"))[0]
     common = {"Color": (color, "c"), "Roughness": (rough, "f"), "IOR": (ior, "f"), "Normal": (I("normal"), "v")}
@@ -146,7 +128,7 @@ def _transmission_branches(b: ExprCompiler, color: Any, ior: Any, thin_film: boo
                              "Thin Film IOR": (I("thinfilm_ior"), "f")})
 
 
-def _dielectric(b: ExprCompiler) -> SocketRef:
+def _dielectric(b: RecipeBuilder) -> SocketRef:
     # R: a Principled BSDF with a black base is exactly a GGX dielectric specular layer with real Fresnel.
     key = b.node("ShaderNodeBsdfPrincipled", {"distribution": "MULTI_GGX"}, {"Base Color": (0.0, 0.0, 0.0, 1.0)},
                  key="R")
@@ -157,47 +139,45 @@ def _dielectric(b: ExprCompiler) -> SocketRef:
     return (key, "BSDF")
 
 
-def _conductor(b: ExprCompiler) -> SocketRef:
-    key = b.node("ShaderNodeBsdfMetallic", {"fresnel_type": "PHYSICAL_CONDUCTOR", "distribution": "MULTI_GGX"},
-                 key="bsdf")
+def _metallic(b: RecipeBuilder, key: str, fresnel_type: str, colours: Mapping[str, tuple[ExprLike, str]]) -> str:
+    """A Metallic BSDF (multiscatter GGX) fed MaterialX's microfacet, colour and thin-film inputs."""
+    node = b.node("ShaderNodeBsdfMetallic", {"fresnel_type": fresnel_type, "distribution": "MULTI_GGX"}, key=key)
     feeds = _microfacet_feeds(I("roughness"))
-    feeds["Rotation"] = feeds.pop("Anisotropic Rotation")
+    feeds["Rotation"] = feeds.pop("Anisotropic Rotation")  # the Metallic BSDF's names for them
     feeds["Anisotropy"] = feeds.pop("Anisotropic")
-    _feed_all(b, key, {**feeds, "IOR": (I("ior"), "v"), "Extinction": (I("extinction"), "v"),
-                       "Thin Film Thickness": (I("thinfilm_thickness"), "f"),
-                       "Thin Film IOR": (I("thinfilm_ior"), "f")})
+    _feed_all(b, node, {**feeds, **colours, "Thin Film Thickness": (I("thinfilm_thickness"), "f"),
+                        "Thin Film IOR": (I("thinfilm_ior"), "f")})
+    return node
+
+
+def _conductor(b: RecipeBuilder) -> SocketRef:
+    key = _metallic(b, "bsdf", "PHYSICAL_CONDUCTOR", {"IOR": (I("ior"), "v"), "Extinction": (I("extinction"), "v")})
     return (key, "BSDF")
 
 
-def _schlick(b: ExprCompiler) -> SocketRef:
+def _schlick(b: RecipeBuilder) -> SocketRef:
     # R: Metallic BSDF in F82-tint mode is MaterialX's generalized Schlick with color90 = 1, exponent 5.
-    key = b.node("ShaderNodeBsdfMetallic", {"fresnel_type": "F82", "distribution": "MULTI_GGX"}, key="R")
-    feeds = _microfacet_feeds(I("roughness"))
-    feeds["Rotation"] = feeds.pop("Anisotropic Rotation")
-    feeds["Anisotropy"] = feeds.pop("Anisotropic")
-    _feed_all(b, key, {**feeds, "Base Color": (I("color0"), "c"), "Edge Tint": (I("color82"), "c"),
-                       "Thin Film Thickness": (I("thinfilm_thickness"), "f"),
-                       "Thin Film IOR": (I("thinfilm_ior"), "f")})
+    key = _metallic(b, "R", "F82", {"Base Color": (I("color0"), "c"), "Edge Tint": (I("color82"), "c")})
     # Transmission: MaterialX refracts with the IOR of the mean F0, untinted.
     root = op("sqrt", clamp(op("dot", I("color0"), (1 / 3, 1 / 3, 1 / 3)), 0.0, 0.9999))
     _transmission_branches(b, (1.0, 1.0, 1.0), (1.0 + root) / (1.0 - root), thin_film=False)
     return (key, "BSDF")
 
 
-def _subsurface(b: ExprCompiler) -> SocketRef:
+def _subsurface(b: RecipeBuilder) -> SocketRef:
     key = b.node("ShaderNodeSubsurfaceScattering", {"falloff": "RANDOM_WALK"}, {"Scale": 1.0}, key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Radius": (I("radius"), "v"),
                        "Anisotropy": (I("anisotropy"), "f"), "Normal": (I("normal"), "v")})
     return (key, "BSSRDF")
 
 
-def _sheen(b: ExprCompiler) -> SocketRef:
+def _sheen(b: RecipeBuilder) -> SocketRef:
     key = b.node("ShaderNodeBsdfSheen", {"distribution": "MICROFIBER"}, key="bsdf")
     _feed_all(b, key, {"Color": (I("color"), "c"), "Roughness": (I("roughness"), "f"), "Normal": (I("normal"), "v")})
     return (key, "BSDF")
 
 
-def _hair(b: ExprCompiler) -> SocketRef:
+def _hair(b: RecipeBuilder) -> SocketRef:
     key = b.node("ShaderNodeBsdfHairPrincipled", {"model": "CHIANG", "parametrization": "ABSORPTION"},
                  {"Random Roughness": 0.0, "Coat": 0.0}, key="bsdf")
     _feed_all(b, key, {"Absorption Coefficient": (I("absorption_coefficient"), "v"), "IOR": (I("ior"), "f"),
@@ -208,13 +188,13 @@ def _hair(b: ExprCompiler) -> SocketRef:
 
 
 # -- EDFs -----------------------------------------------------------------------------------------------------
-def _view_cosine() -> Any:
+def _view_cosine() -> Expr:
     """cos(angle between the normal input, or the shading normal when unconnected, and the view direction)."""
     n = select(gt(op("length", I("normal")), 0.5), I("normal"), op("geo_normal"))
     return op("dot", n, op("geo_incoming"))
 
 
-def _conical(b: ExprCompiler) -> SocketRef:
+def _conical(b: RecipeBuilder) -> SocketRef:
     theta = op("degrees", op("acos", _view_cosine()))
     inner, outer = I("inner_angle"), I("outer_angle")
     hard = 1.0 - gt(theta, inner)  # outer <= inner: no falloff
@@ -225,7 +205,7 @@ def _conical(b: ExprCompiler) -> SocketRef:
     return (key, "Emission")
 
 
-def _schlick_edf(b: ExprCompiler) -> SocketRef:
+def _schlick_edf(b: RecipeBuilder) -> SocketRef:
     factor = I("color0") + (I("color90") - I("color0")) * (1.0 - _view_cosine()) ** I("exponent")
     key = b.node("ShaderNodeMixShader", key="edf")
     b.feed(op("dot", factor, (1 / 3, 1 / 3, 1 / 3)), key, "Fac", "f")
@@ -239,19 +219,19 @@ def _principled(model: sf.SurfaceModel) -> Callable[[NodeDef], Recipe | None]:
         ins, outs = port_types(nd)
         if list(outs.values()) != ["surfaceshader"]:
             return None
-        b = ExprCompiler(ins)
+        b = RecipeBuilder(nd, input_defaults=False)
         b.node("ShaderNodeBsdfPrincipled", {"distribution": "MULTI_GGX", "subsurface_method": "RANDOM_WALK"},
                key="bsdf")
         for socket, expr in model.targets.items():
             if sf.expr_inputs(expr) <= set(ins):
                 expr = tangent_or_default(expr) if socket == "Tangent" else expr
                 b.feed(expr, "bsdf", socket, PRINCIPLED_KINDS.get(socket, "f"))
-        return _built(nd, b, {"out": ("bsdf", "BSDF")}, exact=False, note=model.note)
+        return b.recipe({"out": ("bsdf", "BSDF")}, exact=False, note=model.note, hook=HOOK)
 
     return recipe
 
 
-def _cutout(b: ExprCompiler, shader: SocketRef) -> SocketRef:
+def _cutout(b: RecipeBuilder, shader: SocketRef) -> SocketRef:
     """MaterialX opacity is cutout: mix with a clear Transparent BSDF (Mix Shader clamps, as MaterialX does)."""
     hole = b.node("ShaderNodeBsdfTransparent", defaults={"Color": (1.0, 1.0, 1.0, 1.0)}, key="hole")
     key = b.node("ShaderNodeMixShader", key="cutout")
@@ -260,7 +240,7 @@ def _cutout(b: ExprCompiler, shader: SocketRef) -> SocketRef:
     return (key, "Shader")
 
 
-def _surface(b: ExprCompiler) -> SocketRef:
+def _surface(b: RecipeBuilder) -> SocketRef:
     add = b.node("ShaderNodeAddShader", key="add")
     b.feed(I("bsdf"), add, "Shader", "s")
     b.feed(I("edf"), add, "Shader_001", "s")
@@ -269,7 +249,7 @@ def _surface(b: ExprCompiler) -> SocketRef:
     return out
 
 
-def _unlit(b: ExprCompiler) -> SocketRef:
+def _unlit(b: RecipeBuilder) -> SocketRef:
     b.node("ShaderNodeEmission", key="emission")
     b.node("ShaderNodeBsdfTransparent", key="transparency")
     add = b.node("ShaderNodeAddShader", key="add")

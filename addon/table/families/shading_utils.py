@@ -3,171 +3,31 @@
 The utility nodes (roughness_anisotropy, roughness_dual, blackbody, artistic_ior, the hair helpers) are
 implemented only in shading-language source (pbrlib/genglsl), so without a recipe they would be placeholders.
 Each is transcribed here from its GLSL as an Expr and compiled to Math / Vector Math / Mix / Separate /
-Combine XYZ nodes: exact up to float32. The Expr compiler is shared with the BSDF and surface recipes in
-shading.py.
+Combine XYZ nodes by the table's recipe builder (recipe_builder.RecipeBuilder): exact up to float32.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from types import MappingProxyType
-from typing import Any
+from collections.abc import Callable, Mapping
 
 from ....mtlx_core.model import NodeDef
-from ..recipe import BNode, Entry, Recipe, SocketRef, port_types
-from ..surfaces import MX_FLOAT_EPS, E, Expr, I, clamp, expr_kind, lerp, lt, maximum, minimum, op, select
-
-_MATH = {"add": "ADD", "sub": "SUBTRACT", "mul": "MULTIPLY", "div": "DIVIDE", "pow": "POWER", "min": "MINIMUM",
-         "max": "MAXIMUM", "lt": "LESS_THAN", "gt": "GREATER_THAN"}
-_MATH_UNARY = {"sqrt": "SQRT", "ln": "LOGARITHM", "exp": "EXPONENT", "abs": "ABSOLUTE", "acos": "ARCCOSINE",
-               "degrees": "DEGREES"}
-_VECTOR = {"add": "ADD", "sub": "SUBTRACT", "mul": "MULTIPLY", "div": "DIVIDE", "pow": "POWER", "min": "MINIMUM",
-           "max": "MAXIMUM"}
-_GEOMETRY = {"geo_normal": "Normal", "geo_incoming": "Incoming", "geo_tangent": "Tangent"}
-
-
-class ExprCompiler:
-    """Compiles surface expressions (surface_exprs.Expr) into the nodes, internal links and input hook-ups of a
-    multi-node recipe. (families/math.RecipeBuilder is the other way in: wiring named sockets by hand.)
-
-    ``feed(expr, key, socket, kind)`` makes an expression's value arrive at a node input; kinds are "f" (float
-    socket), "v" (vector socket, 3 floats) and "c" (colour socket, RGBA). A vector is never fed to a float
-    socket: Blender would average it, which is not MaterialX's meaning.
-    """
-
-    def __init__(self, input_types: Mapping[str, str]):
-        self.types = dict(input_types)
-        self._nodes: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {}
-        self.links: list[tuple[SocketRef, SocketRef]] = []
-        self.inputs: dict[str, list[SocketRef]] = {}
-        self._memo: dict[int, tuple[Expr, SocketRef]] = {}  # by identity (see Expr); the Expr kept alive
-        self._kinds: dict[int, tuple[Expr, str]] = {}
-        self._count = 0
-
-    def node(self, bl_idname: str, props: Mapping[str, Any] | None = None, defaults: Mapping[str, Any] | None = None,
-             key: str | None = None) -> str:
-        if key is None:
-            self._count += 1
-            key = f"e{self._count}"
-        self._nodes[key] = (bl_idname, dict(props or {}), dict(defaults or {}))
-        return key
-
-    def default(self, key: str, socket: str, value: Any) -> None:
-        self._nodes[key][2][socket] = value
-
-    def link(self, src: SocketRef, dst: SocketRef) -> None:
-        self.links.append((src, dst))
-
-    def kind(self, e: Expr) -> str:
-        return expr_kind(E(e), self.types, self._kinds)
-
-    def feed(self, e: Any, key: str, socket: str, kind: str) -> None:
-        e = E(e)
-        if kind == "f" and self.kind(e) == "v":
-            raise ValueError(f"a 3-component value can't feed float socket {key}.{socket}: {e}")
-        if e.op == "in":
-            self.inputs.setdefault(e.args[0], []).append((key, socket))
-        elif e.op == "const":
-            self.default(key, socket, _socket_value(e.args[0], kind))
-        else:
-            self.link(self.emit(e), (key, socket))
-
-    def emit(self, e: Expr) -> SocketRef:
-        """The output socket carrying an expression's value (nodes made once per distinct expression)."""
-        if id(e) not in self._memo:
-            self._memo[id(e)] = (e, self._emit(e))
-        return self._memo[id(e)][1]
-
-    def _emit(self, e: Expr) -> SocketRef:
-        k, args = self.kind(e), e.args
-        if e.op in ("in", "const"):  # a pass-through: only when a recipe output is an input or a constant
-            return self._binary("add", (e, E(0.0)), k)
-        if e.op in _GEOMETRY:
-            if "geometry" not in self._nodes:
-                self.node("ShaderNodeNewGeometry", key="geometry")
-            return ("geometry", _GEOMETRY[e.op])
-        if e.op in ("x", "y", "z"):
-            src = self.emit(args[0]) if args[0].op != "in" else None
-            sep = f"sep_{args[0].args[0]}" if src is None else f"sep_{src[0]}_{src[1]}"
-            if sep not in self._nodes:
-                self.node("ShaderNodeSeparateXYZ", key=sep)
-                self.feed(args[0], sep, "Vector", "v")
-            return (sep, e.op.upper())
-        if e.op == "vec":
-            key = self.node("ShaderNodeCombineXYZ")
-            for a, s in zip(args, ("X", "Y", "Z"), strict=True):
-                self.feed(a, key, s, "f")
-            return (key, "Vector")
-        if e.op == "dot":
-            key = self.node("ShaderNodeVectorMath", {"operation": "DOT_PRODUCT"})
-            self.feed(args[0], key, "Vector", "v")
-            self.feed(args[1], key, "Vector_001", "v")
-            return (key, "Value")
-        if e.op == "length":
-            key = self.node("ShaderNodeVectorMath", {"operation": "LENGTH"})
-            self.feed(args[0], key, "Vector", "v")
-            return (key, "Value")
-        if e.op == "normalmap":
-            key = self.node("ShaderNodeNormalMap", {"space": "TANGENT"}, {"Strength": 1.0})
-            self.feed(args[0], key, "Color", "c")
-            return (key, "Normal")
-        if e.op == "lerp":
-            per_channel = self.kind(args[2]) == "v"  # a colour factor mixes each channel by its own amount
-            key = self.node("ShaderNodeMix", {"data_type": "VECTOR" if k == "v" else "FLOAT",
-                                              "factor_mode": "NON_UNIFORM" if per_channel else "UNIFORM",
-                                              "clamp_factor": False})
-            suffix = "Vector" if k == "v" else "Float"
-            self.feed(args[0], key, f"A_{suffix}", k)
-            self.feed(args[1], key, f"B_{suffix}", k)
-            self.feed(args[2], key, "Factor_Vector" if per_channel else "Factor_Float", "v" if per_channel else "f")
-            return (key, f"Result_{suffix}")
-        if e.op in _MATH_UNARY:
-            key = self.node("ShaderNodeMath", {"operation": _MATH_UNARY[e.op], "use_clamp": False})
-            self.feed(args[0], key, "Value", "f")
-            if e.op == "ln":
-                self.default(key, "Value_001", 2.718281828459045)
-            return (key, "Value")
-        return self._binary(e.op, args, k)
-
-    def _binary(self, name: str, args: tuple, k: str) -> SocketRef:
-        if k == "f":
-            key = self.node("ShaderNodeMath", {"operation": _MATH[name], "use_clamp": False})
-            self.feed(args[0], key, "Value", "f")
-            self.feed(args[1], key, "Value_001", "f")
-            return (key, "Value")
-        key = self.node("ShaderNodeVectorMath", {"operation": _VECTOR[name]})
-        self.feed(args[0], key, "Vector", "v")
-        self.feed(args[1], key, "Vector_001", "v")
-        return (key, "Vector")
-
-    def recipe(self, outputs: Mapping[str, Any], exact: bool = True, note: str = "", hook: str = "") -> Recipe:
-        """Freeze into a Recipe. ``outputs`` maps MaterialX outputs to a SocketRef or an Expr."""
-        outs = {name: (ref if isinstance(ref, tuple) else self.emit(E(ref))) for name, ref in outputs.items()}
-        nodes = tuple(BNode(key, idn, MappingProxyType(props), MappingProxyType(defaults))
-                      for key, (idn, props, defaults) in self._nodes.items())
-        return Recipe(nodes=nodes, inputs=MappingProxyType({k: tuple(v) for k, v in self.inputs.items()}),
-                      outputs=MappingProxyType(outs), links=tuple(self.links), exact=exact, note=note, hook=hook)
-
-
-def _socket_value(value: Any, kind: str) -> Any:
-    if kind == "f":
-        return float(value)
-    vec = tuple(value) if isinstance(value, tuple) else (float(value),) * 3
-    return (*vec[:3], 1.0) if kind == "c" else vec[:3]
+from ..recipe import Entry, Recipe
+from ..recipe_builder import RecipeBuilder
+from ..surfaces import MX_FLOAT_EPS, E, Expr, ExprLike, I, clamp, lerp, lt, maximum, minimum, op, select
 
 
 def compiled(nd: NodeDef, outputs: Mapping[str, Expr], exact: bool = True, note: str = "") -> Recipe:
-    builder = ExprCompiler(port_types(nd)[0])
-    return builder.recipe(outputs, exact=exact, note=note)
+    """A recipe whose outputs are expressions over the nodedef's inputs (a group: no socket defaults)."""
+    return RecipeBuilder(nd, input_defaults=False).recipe(outputs, exact=exact, note=note)
 
 
 # -- the utility nodes, transcribed from pbrlib/genglsl ---------------------------------------------------------
-def vln(v: Any) -> Expr:
+def vln(v: ExprLike) -> Expr:
     """Natural log per component (Vector Math has no log)."""
     return op("vec", op("ln", op("x", v)), op("ln", op("y", v)), op("ln", op("z", v)))
 
 
-def roughness_anisotropy(roughness: Any, anisotropy: Any) -> Expr:
+def roughness_anisotropy(roughness: ExprLike, anisotropy: ExprLike) -> Expr:
     """mx_roughness_anisotropy.glsl. For anisotropy <= 0 the clamp makes aspect 1: the GLSL's else branch."""
     rs = clamp(E(roughness) * roughness, MX_FLOAT_EPS, 1.0)
     aspect = op("sqrt", 1.0 - clamp(anisotropy, 0.0, 0.98))
@@ -233,13 +93,13 @@ def _chiang_from_color() -> Expr:
     return sigma * sigma
 
 
-def chiang_variance(lr: Any) -> Expr:
+def chiang_variance(lr: ExprLike) -> Expr:
     lr = clamp(lr, 0.001, 1.0)
     v = 0.726 * lr + 0.812 * lr * lr + 3.7 * lr**20.0
     return v * v
 
 
-def chiang_scale(ar: Any) -> Expr:
+def chiang_scale(ar: ExprLike) -> Expr:
     ar = clamp(ar, 0.001, 1.0)
     return 0.265 * ar + 1.194 * ar * ar + 5.372 * ar**22.0
 
@@ -252,7 +112,7 @@ def _chiang_roughness() -> dict[str, Expr]:
             "roughness_TRT": op("vec", v * I("scale_TRT") * I("scale_TRT"), s, 0.0)}
 
 
-def _utility(outputs_of) -> Any:
+def _utility(outputs_of: Callable[[], Expr | dict[str, Expr]]) -> Callable[[NodeDef], Recipe | None]:
     def recipe(nd: NodeDef) -> Recipe | None:
         outs = outputs_of()
         if not isinstance(outs, dict):
