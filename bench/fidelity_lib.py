@@ -26,7 +26,6 @@ import contextlib
 import hashlib
 import os
 import re
-import runpy
 import shutil
 import struct
 import sys
@@ -35,8 +34,8 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from common import ROOT, load_bridge  # noqa: F401 - the benches' one loader; this folder is first on sys.path
 
-ROOT = Path(__file__).resolve().parent.parent
 OSL_UV = "mx_fid_uv"  # an unused parameter fed by a UV Map node, so that Cycles exports the UV attribute
 OSL_RGB = "mx_fid_rgb"
 OSL_ALPHA = "mx_fid_a"
@@ -49,11 +48,6 @@ class ReferenceError_(Exception):  # noqa: N818 - a message carrier, not a Pytho
 
 
 # -- loading ------------------------------------------------------------------------------------------------------
-def load_bridge():
-    """The repository as the ``mtlx_bridge`` package, loaded like addon/cli.py does."""
-    return runpy.run_path(str(ROOT / "addon" / "cli.py"))["load_package"]()  # the loader addon/cli.py uses itself
-
-
 def cycles_osl():
     """Cycles' own OSL helper module (add-on ``cycles`` in addons_core), with ``oslquery`` importable.
 
