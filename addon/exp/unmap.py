@@ -8,10 +8,12 @@ node has several outputs).
 What came from MaterialX carries its element's attributes and the layout of its children (``mtlx_attrs``,
 ``mtlx_children``, see plan.element_props): it is written back in that order with Blender's current links and
 values on top, so an unedited import exports the document it came from and an edited one exports the edit. A
-value that still equals what was read keeps the spelling it was read with. Nodes the importer generated (a
-constant feeding a negative colour, a geometric node feeding a default) fold back into the value or the unset
-input they stand for. Blender nodes that never were MaterialX come as the records the reverse table made for
-them (natives.expand_natives), or through ``reverse`` (table/reverse.py: reverse_node), as passes.py sets up.
+value that still equals what was read keeps the spelling it was read with; one the import converted into the
+working colour space or target unit keeps its ``colorspace``/``unit`` and goes back into that space or unit
+(imp/convert.py), so it is never converted twice. Nodes the importer generated (a constant feeding a negative
+colour, a geometric node feeding a default) fold back into the value or the unset input they stand for. Blender
+nodes that never were MaterialX come as the records the reverse table made for them (natives.expand_natives), or
+through ``reverse`` (table/reverse.py: reverse_node), as passes.py sets up.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Comment, Element, make_element
 from ...mtlx_core.read import read_string
-from ...mtlx_core.values import CLOSURE_TYPES, format_value, values_equal
+from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, format_value, parse_value, values_equal
+from ..imp.convert import managed_records, restore_value
 from ..imp.plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from ..imp.plan import LOCATION_SCALE
 from ..table.recipe import port_types, recipe_for
@@ -188,7 +191,8 @@ class Unmapper:
                 _drop_links(attrs)
                 # An input read without a value has its type's zero in Blender: leave it unset again.
                 if "value" in attrs or not _is_zero(value):
-                    _set_value(attrs, attrs["type"], value)
+                    self._write_value(attrs, attrs["type"], value, managed_records(tree.custom).get(attrs["name"]),
+                                      f"{tree.name}/{attrs['name']}")
         make_element("input", {}, graph).attrs = attrs
 
     def graph_output_element(self, parent: Element, tree: GTree, attrs: dict[str, str]) -> Element:
@@ -286,15 +290,37 @@ class Unmapper:
         gs = node.input(ports.inputs[name])
         if gs is None or (not gs.links and self.kept(tree, mtlx_name(node), name)):
             return d
+        managed = managed_records(node.custom).get(name)
         if gs.links:
-            _replace_connection(d, self.connection(tree, gs.links[0], mtype))
+            _replace_connection(d, self.connection(tree, gs.links[0], mtype, d.get("value"), managed))
             return d
         _drop_links(d)  # if the link was removed in Blender, the socket's value is what remains
-        _set_value(d, mtype, gs.value)
+        self._write_value(d, mtype, gs.value, managed, f"{tree.name}/{node.name}.{name}")
         return d
 
-    def connection(self, tree: GTree, link: tuple[str, str], mtype: str) -> dict[str, str]:
-        """Connection attributes for a link, through reroutes, folding generated nodes back into values."""
+    def _write_value(self, attrs: dict[str, str], mtype: str, value: SocketValue, managed: Record | None,
+                     where: str = "") -> None:
+        """``_set_value``; for a value the import converted (colour space, unit: imp/convert.py), which keeps
+        its attribute, the value back in that space or unit: as read while Blender holds what the import gave it,
+        else converted back."""
+        if managed is None:
+            _set_value(attrs, mtype, value)
+            return
+        try:
+            held = from_socket_value(mtype, value)
+        except (TypeError, ValueError):
+            return  # a value Blender holds in another shape: what was read stays
+        text, changed, why = restore_value(mtype, held, managed, self.library)
+        attrs["value"] = text
+        attrs.update(changed)
+        if why is not None:
+            self.report.warn(why, where)
+
+    def connection(self, tree: GTree, link: tuple[str, str], mtype: str, written: str | None = None,
+                   managed: Record | None = None) -> dict[str, str]:
+        """Connection attributes for a link, through reroutes, folding generated nodes back into values
+        (``written``: the input's value as read, whose spelling and alpha a folded value keeps; ``managed``: its
+        conversion record, see ``_write_value``)."""
         src_name, src_socket = link
         src = tree.node(src_name)
         hops = 0
@@ -314,9 +340,9 @@ class Unmapper:
             if src.custom.get("mtlx_generated"):
                 ident = self._ports(src, src.custom).inputs.get("value")  # a generated constant's value input
                 held = src.input(ident) if ident else None
-                out: dict[str, str] = {}
+                out: dict[str, str] = {"value": written} if written else {}
                 if held is not None:
-                    _set_value(out, mtype, held.value)
+                    self._write_value(out, mtype, held.value, managed, f"{tree.name}/{src.name}")
                 return out
             return {}  # a default geometric property: the input stays unset
         if self.is_nested_graph(src):
@@ -373,14 +399,25 @@ def _set_value(attrs: dict[str, str], mtype: str, value: SocketValue) -> None:
     """Write a socket value, keeping the original spelling when it still means the same number."""
     if value is None or not mtype or mtype in CLOSURE_TYPES or is_property_only(mtype):
         return
+    old = attrs.get("value")
     try:
-        text = format_value(mtype, from_socket_value(mtype, value))
+        held = from_socket_value(mtype, value)
+        if mtype in ("color4", "vector4") and len(held) == 3:
+            # A 4-float value in a 3-float socket: its 4th component is the one read (else 1 for alpha, 0).
+            held = (*held, _fourth(mtype, old))
+        text = format_value(mtype, held)
     except (TypeError, ValueError):
         return
-    old = attrs.get("value")
     if old is not None and values_equal(mtype, old, text, tolerance=1e-6):
         return
     attrs["value"] = text
+
+
+def _fourth(mtype: str, text: str | None) -> float:
+    try:
+        return float(parse_value(mtype, text)[3]) if text else float(mtype == "color4")
+    except MtlxValueError:
+        return float(mtype == "color4")
 
 
 def _is_zero(value: SocketValue) -> bool:

@@ -6,6 +6,8 @@ group (``mx/<nodedef>``) for a multi-node recipe or a nodegraph implementation f
 labelled placeholder group when nothing maps. Materials (``surfacematerial``) become material trees holding
 the document-level nodes they reach. Trees are listed in build order, innermost and definitions first,
 because every bpy edit costs time proportional to the tree and to every tree that uses it (shared FACTS).
+Values written on inputs reach Blender in the working colour space and target units (convert.py), recorded so
+export writes them back as read.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from ...mtlx_core.write import to_string
 from ..context import DOCUMENT_KEY
 from ..table.recipe import Recipe, port_types, recipe_for
 from ..table.types import is_property_only, socket_type
+from .convert import ValueConverter
 
 GROUP_INPUT = "__group_input__"
 GROUP_OUTPUT = "__group_output__"
@@ -135,6 +138,7 @@ class Planner:
         self._instances: list[Node] = []  # node instances whose definitions are being planned, innermost last
         self._geompropdefs: dict[str, Element] | None = None
         self._graph_keys: dict[int, str] = {}
+        self.converter = ValueConverter(self.library, doc)
 
     # -- entry ------------------------------------------------------------------------------------------------
     def plan(self) -> ImportPlan:
@@ -173,6 +177,9 @@ class Planner:
         tree = TreePlan(key=key, kind="group", name=key, depth=graph.depth)
         tree.props = element_props(graph)
         tree.inputs = [self._socket(i) for i in graph.inputs()]
+        for port, sp in zip(graph.inputs(), tree.inputs, strict=True):
+            if sp.default is not None:
+                sp.default = self.converter.apply(port, sp.default, tree.props, self.issues)
         tree.outputs = [self._socket(o) for o in graph.outputs()]
         members: list[Element] = [c for c in graph.children if isinstance(c, (Node, NodeGraph))]
         self._plan_members(tree, members)
@@ -358,6 +365,8 @@ class Planner:
         if hop is None:
             if node is not None and "value" in port.attrs:
                 value = self._value(port)
+                if value is not None:
+                    value = self.converter.apply(port, value, node.props, self.issues)
                 if value is not None and port.type in ("color3", "color4") and min(value[:3]) < 0:
                     self._negative_colour(tree, node, port, value)
                 elif value is not None:
