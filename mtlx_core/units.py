@@ -102,6 +102,15 @@ class UnitManager:
         self.library = library
         self.target_units = dict(DEFAULT_TARGET_UNITS if target_units is None else target_units)
 
+    def target(self, holder: Element, reader: Element) -> tuple[str, str]:
+        """The unit type of a value written on ``holder`` and read through ``reader``, and the unit it converts
+        into: the reading nodedef input's declared unit, else the scene unit of that type ("" when unknown)."""
+        declaration = self.declaration(reader) or (self.declaration(holder) if holder is not reader else None)
+        unittype = (holder.get("unittype") or reader.get("unittype")
+                    or (declaration.get("unittype") if declaration is not None else None) or "")
+        target = (declaration.get("unit") if declaration is not None else None) or self.target_units.get(unittype, "")
+        return unittype, target
+
     def manage(self, value: Value, type_name: str, holder: Element, reader: Element) -> tuple[Value, str | None]:
         """The value written on ``holder`` and read through the input ``reader`` (the same input, or a node input
         whose ``interfacename`` led to ``holder``), in its target unit; or as written, with why it couldn't be."""
@@ -111,15 +120,12 @@ class UnitManager:
         if type_name not in UNIT_VALUE_TYPES:
             return value, (f"unit '{unit}' on a {type_name} value: only float and vectorN values are converted; "
                            "the value is used as written")
-        declaration = self.declaration(reader) or (self.declaration(holder) if holder is not reader else None)
-        unittype = (holder.get("unittype") or reader.get("unittype")
-                    or (declaration.get("unittype") if declaration is not None else None))
+        unittype, target = self.target(holder, reader)
         if not unittype:
             return value, (f"unit '{unit}' has no unittype (neither the input nor its nodedef declares one); the "
                            "value is used as written")
         if unittype not in unit_scales(self.library):
             return value, f"unknown unit type '{unittype}' (no <unittypedef>); the value is used as written"
-        target = (declaration.get("unit") if declaration is not None else None) or self.target_units.get(unittype)
         if not target:
             return value, (f"no target {unittype} unit for '{unit}': the nodedef input declares none and there is "
                            f"no scene {unittype} unit; the value is used as written")

@@ -99,21 +99,10 @@ class ValueConverter:
                              f"Blender holds one value: the one '{readers[0].name_path}' reads"))
         if converted == value:
             return Converted(value, warnings=warnings)
-        unittype, target = self._target(holder, readers[0])
+        unittype, target = self.units.target(holder, readers[0])
         record = {"kind": "unit", "from": holder.attrs["unit"], "to": target, "unittype": unittype,
                   "written": written, "value": list(converted) if isinstance(converted, tuple) else converted}
         return Converted(converted, record, warnings)
-
-    def _target(self, holder: Input, reader: Input) -> tuple[str, str]:
-        """The unit type and target unit ``UnitManager.manage`` converted into (its rule, which it doesn't
-        return): the reading nodedef input's unit, else the scene unit."""
-        declaration = self.units.declaration(reader) or (self.units.declaration(holder) if holder is not reader
-                                                         else None)
-        unittype = (holder.get("unittype") or reader.get("unittype")
-                    or (declaration.get("unittype") if declaration is not None else None) or "")
-        target = (declaration.get("unit") if declaration is not None else None) or self.units.target_units.get(
-            unittype, "")
-        return unittype, target
 
 
 def interface_readers(holder: Input) -> list[Input]:
