@@ -59,6 +59,9 @@ class ImportReport:
     info: list[str] = field(default_factory=list)  # what the import changed on purpose (the version upgrade)
     # Names Blender changed because the file already held a material or group of that name: planned -> actual.
     renamed: dict[str, str] = field(default_factory=dict)
+    # Per category whose library nodedef comes from a file of another version than the document's (as read):
+    # {category, version, release, file} (mtlx_core.library_versions); ``info`` says the same in lines.
+    library_versions: list[dict[str, str]] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {
@@ -68,6 +71,7 @@ class ImportReport:
             "errors": self.errors,
             "info": self.info,
             "renamed": self.renamed,
+            "library_versions": self.library_versions,
         }
 
 
@@ -82,6 +86,9 @@ class ImportContext:
     warnings: list[str] = field(default_factory=list)
     # Per-import caches that need bpy (filled lazily by the build hooks), e.g. Blender's colour space names.
     cache: dict[str, Any] = field(default_factory=dict)
+    # The document being built (mtlx_core Document, set by the pipeline once read and upgraded): read-only, for
+    # a hook that needs what one plan node doesn't carry (the instance a per-instance definition group stands for).
+    document: Any = None
 
     @property
     def document_folder(self) -> str:
@@ -117,10 +124,12 @@ class ExportReport:
     unsupported: list[dict[str, str]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
+    info: list[str] = field(default_factory=list)  # what export changed on purpose (file names rebased)
 
     def as_dict(self) -> dict:
         return {"file": self.file, "nodegraphs": self.nodegraphs, "materials": self.materials,
-                "unsupported": self.unsupported, "warnings": self.warnings, "errors": self.errors}
+                "unsupported": self.unsupported, "warnings": self.warnings, "errors": self.errors,
+                "info": self.info}
 
 
 @dataclass

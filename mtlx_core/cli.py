@@ -12,11 +12,15 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import Issue, MtlxError, MtlxUsageError, Severity
 from .model import Document, Node, NodeGraph
 from .read import read_file
 from .write import to_string, write_bytes_atomic
+
+if TYPE_CHECKING:
+    from .library import Library
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
@@ -48,7 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--canonical-values", action="store_true", help="re-spell numbers canonically")
     common(p)
 
-    p = sub.add_parser("info", help="the nodegraph tree, node counts, depth and version")
+    p = sub.add_parser("info", help="the nodegraph tree, node counts, depth, version, and the library versions "
+                       "used where they differ from the document's")
     p.add_argument("file", metavar="FILE")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     common(p)
@@ -150,8 +155,13 @@ def _format(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def document_info(doc: Document) -> dict:
-    """The nodegraph tree with node counts per graph, maximum nesting depth and version."""
+def document_info(doc: Document, library: Library | None = None) -> dict:
+    """The nodegraph tree with node counts per graph, maximum nesting depth and version, and per category whose
+    library nodedef comes from a file of another version, that version and file (``library``: by default the
+    standard one)."""
+    from .library import load_library
+    from .library_versions import differing_library_versions
+
     def graph_entry(graph: NodeGraph, depth: int) -> dict:
         return {"name": graph.name, "name_path": graph.name_path, "depth": depth, "nodes": len(graph.nodes()),
                 "inputs": len(graph.inputs()), "outputs": len(graph.outputs()),
@@ -180,6 +190,7 @@ def document_info(doc: Document) -> dict:
         "nodedefs": len(doc.nodedefs()),
         "includes": [inc.href for inc, _ in doc.included],
         "nodegraphs": roots,
+        "library_versions": [u.as_dict() for u in differing_library_versions(doc, library or load_library())],
     }
 
 
@@ -209,9 +220,11 @@ def _json_dumps(value: object, indent: int = 2) -> str:
 
 
 def _info(args: argparse.Namespace) -> int:
+    from .library_versions import LibraryUse, describe
+
     doc = _read(args.file, args)
     _warn_read_issues(doc)
-    info = document_info(doc)
+    info = document_info(doc, _library(args))
     if args.json:
         print(_json_dumps(info))
         return EXIT_OK
@@ -228,6 +241,8 @@ def _info(args: argparse.Namespace) -> int:
         print(f"  {'  ' * indent}{entry['name']}{kind}: {entry['nodes']} nodes, "
               f"{entry['inputs']} inputs, {entry['outputs']} outputs")
         stack.extend((g, indent + 1) for g in reversed(entry["nodegraphs"]))
+    for line in describe([LibraryUse(**u) for u in info["library_versions"]], doc.version):
+        print(f"  {line}")
     return EXIT_OK
 
 

@@ -82,21 +82,23 @@ def main() -> int:
         print(f"wrote {render_preview(built, str(out / (stem + suffix)))}")
 
     from mtlx_bridge.addon.exp.pipeline import export_materialx, imported_from
-    from mtlx_bridge.addon.tools.roundtrip import split_export_warnings
+    from mtlx_bridge.addon.tools.roundtrip import anchored
     from mtlx_bridge.mtlx_core.model import first_difference
 
     materials, groups = imported_from(report.source)
     exported = out / f"{stem}.export.mtlx"
     export = export_materialx(exported, materials, groups, source=report.source)
-    losses, notes = split_export_warnings(export.warnings)
-    for line in losses:
+    for line in export.info:
+        print(f"info: {line}")
+    for line in export.warnings:  # only what the export loses
         print(line)
-    if notes:
-        print(f"({len(notes)} export note(s) about the importer's shared mx/ groups not shown: those groups are "
-              "not written, the nodes using them are exported from their records)")
-    difference = first_difference(doc, read_file(exported, search_paths=[str(Path(args.sample).parent)]))
+    # File names compare by the file they name: the export rebases relative ones for its own folder.
+    again = read_file(exported, search_paths=[str(Path(args.sample).parent)])
+    difference = first_difference(anchored(read_file(args.sample)), anchored(again))
+    rebased = " (file names rebased for its folder)" if export.info else ""
     print(f"wrote {exported}")
-    print("round trip: the export equals the original" if difference is None else f"round trip: {difference}")
+    print(f"round trip: the export equals the original{rebased}" if difference is None
+          else f"round trip: {difference}")
     return 0 if difference is None else 1
 
 

@@ -1,5 +1,6 @@
-"""The export pipeline: the passes (passes.unmap_trees: gather -> expand_natives -> unmap) -> optional flatten
--> finish_filenames -> atomic write.
+"""The export pipeline: the passes (passes.unmap_trees: gather -> expand_natives -> unmap) -> rebase_filenames
+(the document's relative file names, for the export's folder: rebase.py) -> optional flatten -> finish_filenames
+-> atomic write.
 
 An import records its source document in a text datablock (``<file> (MaterialX source)``) and names it on every
 material and node group it made. Exporting those starts from that document, so what Blender doesn't hold (node
@@ -15,12 +16,13 @@ import bpy
 
 from ...mtlx_core.errors import MtlxError
 from ...mtlx_core.library import load_library
-from ...mtlx_core.model import Document, Element, Node, Output
+from ...mtlx_core.model import Document, Element, Node, NodeGraph, Output
 from ...mtlx_core.read import read_string
 from ...mtlx_core.write import write_file
 from ..context import SOURCE_KEY, ExportContext, ExportOptions, ExportReport
 from .natives import finish_filenames
 from .passes import unmap_trees
+from .rebase import rebase_filenames
 from .records import GTree
 from .unmap import GROUP_OUT, Unmapper, mtlx_name
 
@@ -88,15 +90,21 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     for group in node_groups:
         if group.get("mtlx_document"):
             _export_scope_tree(unmapper, trees[group.name], doc, scratch, placed, report)
+    # A graph a scope tree wrote is there as the document uses it: the same tree, with its inputs' wiring from
+    # that scope. Written again on its own it would differ only by that wiring, which is no loss to warn about.
+    scoped = {name for name in placed if isinstance(doc.child(name), NodeGraph)}
     for group in node_groups:
         tree = trees[group.name]
         if group.get("mtlx_document"):
             continue
         name = group.get("mtlx_name_path", group.name).rsplit("/", 1)[-1]
-        _put(doc, unmapper.graph_element(tree, name, scratch), placed, report)
+        if name not in scoped:
+            _put(doc, unmapper.graph_element(tree, name, scratch), placed, report)
         report.nodegraphs.append(name)
     report.unsupported = unmapper.report.unsupported
     report.warnings += natives.warnings + [str(i) for i in unmapper.report.issues]
+    # Before flattening: the document's own folder (its filename) says what its relative names are relative to.
+    report.info += rebase_filenames(doc, str(path))
     if options.flatten:
         from ...mtlx_core.flatten import flatten_document
 

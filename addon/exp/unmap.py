@@ -386,8 +386,13 @@ def _replace_connection(attrs: dict[str, str], connection: dict[str, str]) -> No
     if "nodegraph" in connection and old.get("nodename") == connection["nodegraph"] and "nodegraph" not in old:
         # MaterialX 1.38 named nodegraphs with nodename=; keep the document's spelling.
         connection = {("nodename" if k == "nodegraph" else k): v for k, v in connection.items()}
+    # A value the document wrote beside its connection (Houdini writes both; the connection wins) stays while
+    # Blender still links the input: it is the document's, not Blender's.
+    keep_value = bool(connection) and "value" not in connection and "value" in old and any(
+        k in old for k in _CONNECTION[:4])
     for key in _CONNECTION:
-        attrs.pop(key, None)
+        if not (keep_value and key == "value"):
+            attrs.pop(key, None)
     attrs.update(connection)
     ordered = {k: attrs[k] for k in old if k in attrs}
     ordered.update({k: v for k, v in attrs.items() if k not in ordered})

@@ -18,7 +18,9 @@ Hooks never fail an import: what Blender can't represent is a warning (``ctx.war
 
 from __future__ import annotations
 
+import contextlib
 import glob
+import json
 import os
 import re
 from collections.abc import Callable, Iterable
@@ -26,6 +28,7 @@ from typing import Any
 
 import bpy
 
+from ...mtlx_core.values import MtlxValueError, parse_value
 from ..context import ImportContext, is_shared_group
 from ..table.colorspaces import image_colorspace
 from ..table.families.color import FRAME_HOOK, TIME_HOOK
@@ -120,18 +123,19 @@ _TILE_PATTERNS = {"<UDIM>": r"\d{4}", "<UVTILE>": r"u\d+_v\d+"}
 
 
 def _image(node, plan_node, ctx: ImportContext) -> None:
-    """Load the file (or keep a missing one as a path), then colour space, extension and interpolation."""
+    """Load the file, then colour space, extension and interpolation. A file that isn't there (or no file)
+    renders the node's ``default`` value, as MaterialX does (``default_image``); the document's file name stays
+    in the node's record, so export writes the ``<image>`` as it was read."""
     where = _where(plan_node, node)
     record = _strings(plan_node).get("file") or {}
     value = record.get("value") or ""
     out_type = (plan_node.interface[1].get("out") if plan_node.interface else None) or "color3"
-    image = None
-    if value:
-        image = _load_image(value, record, out_type, where, ctx)
+    image, looked = _load_image(value, record, out_type, where, ctx) if value else (None, "")
+    if image is None:
+        image = default_image(node, plan_node, out_type, value, looked, where, ctx)
+        extension = "EXTEND"  # one pixel: every lookup is the default, whatever the address mode says
     else:
-        ctx.warn(f"{where}: image has no file; Blender shows its missing-texture colour, MaterialX the "
-                        "`default` input")
-    extension = _extension(plan_node, where, ctx)
+        extension = _extension(plan_node, where, ctx)
     filtertype = _string(plan_node, "filtertype", "linear")
     interpolation = INTERPOLATIONS.get(filtertype)
     if interpolation is None:
@@ -149,7 +153,7 @@ def _image(node, plan_node, ctx: ImportContext) -> None:
     if node.bl_idname == "ShaderNodeTexImage":
         configure(node)
         return
-    key = f"{image.name if image else ''}|{extension}|{interpolation}"
+    key = f"{image.name}|{extension}|{interpolation}"
     _variant(node, key, lambda tree: configure(tree.nodes["tex"]))
 
 
@@ -181,26 +185,113 @@ def _load_image(value: str, record: dict, out_type: str, where: str, ctx: Import
     colorspace, reason = image_colorspace(out_type, record.get("colorspace"), _available_colorspaces(ctx))
     if colorspace is None:
         ctx.warn(f"{where}: {reason}")
+    if not found:
+        return None, path  # the caller renders the node's default
     tiled = any(t in path for t in _TILE_TOKENS)
     requested = record.get("colorspace") or ""
     image = _existing(path, colorspace, requested, tiled)
     if image is not None:
-        return image
-    if found:
-        image = bpy.data.images.load(found, check_existing=False)
-        if tiled:
-            image.source = "TILED"  # Blender finds the other tiles and puts the token back in filepath
-    else:
-        ctx.warn(f"{where}: image file '{value}' not found (looked for {path}); kept as a path (Blender "
-                        "shows its missing-texture colour where MaterialX shows `default`)")
-        image = bpy.data.images.new(os.path.basename(path) or "missing", 1, 1)
-        image.source = "TILED" if tiled else "FILE"
-        image.filepath = path
+        return image, path
+    image = bpy.data.images.load(found, check_existing=False)
+    if tiled:
+        image.source = "TILED"  # Blender finds the other tiles and puts the token back in filepath
     if colorspace is not None:
         image.colorspace_settings.name = colorspace
     image["mtlx_file"] = value
     image["mtlx_colorspace"] = requested
+    return image, path
+
+
+def default_image(node, plan_node, out_type: str, file: str, looked: str, where: str, ctx: ImportContext):
+    """What a missing image renders: MaterialX gives the node's ``default`` input, so the texture node gets a
+    one-pixel image of that value (generated, float, non-colour data: Cycles reads it back exactly, and a
+    generated image needs no file to survive a save). One image per missing path and value."""
+    value = _default_value(node, plan_node, where, ctx)
+    rgba = _as_rgba(out_type, value)
+    if min(rgba) < 0:
+        ctx.warn(f"{where}: the image's default {value} has a negative channel; Blender's generated image "
+                 "clamps it to 0")
+    key = ",".join(f"{c:.9g}" for c in rgba)
+    missing = os.path.normpath(looked) if looked else ""
+    shown = f"{value}" if not isinstance(value, tuple) else ", ".join(f"{c:g}" for c in value)
+    what = f"image file '{file}' not found (looked for {looked})" if file else "image has no file"
+    ctx.warn(f"{where}: {what}; it renders the image's `default` ({shown}), as MaterialX does; export keeps "
+             "the file name")
+    for image in bpy.data.images:
+        if (image.source == "GENERATED" and image.get("mtlx_default") == key
+                and image.get("mtlx_missing", "") == missing):
+            return image
+    name = f"{os.path.basename(missing) or 'no file'} (missing: default {shown})"
+    image = bpy.data.images.new(name, 1, 1, alpha=True, float_buffer=True)
+    image.generated_type = "BLANK"
+    image.generated_color = rgba
+    image.colorspace_settings.name = _data_colorspace(ctx)
+    image.alpha_mode = "CHANNEL_PACKED"  # colour and alpha independent, as MaterialX's default is
+    image["mtlx_default"] = key
+    if file:
+        image["mtlx_file"] = file
+        image["mtlx_missing"] = missing  # where it was looked for: put the file there and reimport to see it
     return image
+
+
+def _default_value(node, plan_node, where: str, ctx: ImportContext):
+    """The image node's ``default``: its own value, else (inside a definition's per-instance group, where it is
+    the definition's interface input) the instance's value, else the nodedef's default."""
+    entry = plan_node.values.get("default")
+    if entry is not None:
+        return entry[1]
+    tree = getattr(node, "id_data", None)
+    bound = _bound_default(plan_node)
+    if bound and tree is not None and is_shared_group(tree.name):
+        held = _instance_value(tree, bound, where, ctx)
+        if held is not None:
+            return held
+    if "default" in plan_node.interface_defaults:
+        return plan_node.interface_defaults["default"]
+    return 0.0
+
+
+def _bound_default(plan_node) -> str:
+    """The interface input the node's ``default`` reads (``interfacename``), from the element's recorded ports."""
+    for kind, payload in json.loads(plan_node.props.get("mtlx_children") or "[]"):
+        if kind == "input" and dict(payload).get("name") == "default":
+            return dict(payload).get("interfacename") or ""
+    return ""
+
+
+def _instance_value(tree, name: str, where: str, ctx: ImportContext):
+    """The value the instance a per-instance definition group stands for gives its input ``name``
+    (``mx/<nodedef>/<instance path>``), else the group interface's default (the nodedef's)."""
+    parts = tree.name.split("/", 2)
+    instance = ctx.document.descendant(parts[2]) if ctx.document is not None and len(parts) == 3 else None
+    port = instance.input(name) if instance is not None and hasattr(instance, "input") else None
+    if port is not None and port.get("value") is not None and "interfacename" not in port.attrs:
+        with contextlib.suppress(MtlxValueError):
+            return parse_value(port.type, port.get("value"))
+    if port is not None and any(a in port.attrs for a in ("nodename", "nodegraph", "interfacename")):
+        ctx.warn(f"{where}: the image's `default` is connected ({instance.name_path}/{name}); a missing file "
+                 "renders the nodedef's default instead")
+    item = next((i for i in tree.interface.items_tree if i.item_type == "SOCKET" and i.in_out == "INPUT"
+                 and i.name == name), None)
+    held = getattr(item, "default_value", None)
+    if held is None:
+        return None
+    return tuple(held) if hasattr(held, "__len__") else float(held)
+
+
+def _as_rgba(out_type: str, value) -> tuple[float, float, float, float]:
+    """The pixel whose channels the image recipe reads back as ``value``: colour and vector channels in order,
+    a float in red (the float recipe reads red), alpha 1 unless the type has a fourth channel."""
+    comps = [float(c) for c in _components(value)]
+    if out_type == "float" or len(comps) == 1:
+        comps = comps[:1] * 3
+    comps = [*comps, 0.0, 0.0, 0.0][:3] + (comps[3:4] or [1.0])
+    return tuple(comps)
+
+
+def _data_colorspace(ctx: ImportContext) -> str:
+    names = _available_colorspaces(ctx)
+    return next((n for n in ("Non-Color", "Raw", "Linear Rec.709") if n in names), names[0])
 
 
 def _existing(path: str, colorspace: str | None, requested: str, tiled: bool):

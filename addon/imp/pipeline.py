@@ -20,6 +20,7 @@ from collections.abc import Iterator
 # The core is imported relatively, as Blender's extension rules require.
 from ...mtlx_core.errors import MtlxError, Severity
 from ...mtlx_core.library import load_library
+from ...mtlx_core.library_versions import describe, differing_library_versions
 from ...mtlx_core.read import read_file
 from ...mtlx_core.upgrade import upgrade_document
 from ...mtlx_core.validate import validate_document
@@ -60,13 +61,18 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.warnings += [str(i) for i in issues if i.severity is Severity.WARNING]
     if report.errors:
         return report, None
+    uses = differing_library_versions(doc, library, read_version)
+    report.library_versions = [u.as_dict() for u in uses]
+    report.info += describe(uses, read_version)
     progress(0.2, "planning")
+    ctx.document = doc
     plan = plan_document(doc, library)
     # A bad value validation reported already (with its line) is not reported again by the plan skipping it.
     reported = {(i.file, i.line, i.name_path) for i in issues if i.code == "bad-value"}
     plan_issues = [i for i in plan.issues if i.code != "bad-value" or (i.file, i.line, i.name_path) not in reported]
     report.errors += [str(i) for i in plan_issues if i.severity is Severity.ERROR]
     report.warnings += [str(i) for i in plan_issues if i.severity is Severity.WARNING]
+    report.info += [str(i) for i in plan_issues if i.severity is Severity.INFO]  # e.g. approximate mappings
     report.unsupported = plan.unsupported
     if report.errors:
         return report, None

@@ -211,6 +211,9 @@ class Planner:
                 tree.nodes.append(node)
                 for port in el.inputs():
                     self._link_port(tree, port, el.name, port.name, node)
+                    if port.get("defaultgeomprop") and not any(a in port.attrs for a in (*_CONNECTING, "value")):
+                        # Unconnected and without a value: the graph reads the geometric property it names.
+                        self._geomprop_helper(tree, el.name, port.name, port.get("defaultgeomprop"))
             else:
                 tree.nodes.append(self._plan_node(tree, el))
 
@@ -273,24 +276,28 @@ class Planner:
             port = el.input(nd_input.name)
             if not name or (port is not None and any(a in port.attrs for a in (*_CONNECTING, "value"))):
                 continue
-            definition = self._geompropdef(name)
-            if definition is None:
-                continue
-            category = definition.get("geomprop") or ""
-            geo_nd = next((d for d in self.library.nodedefs_for(category)
-                           if d.outputs() and d.outputs()[0].type == definition.type), None)
-            recipe = recipe_for(geo_nd) if geo_nd is not None else None
-            if recipe is None:
-                continue
-            helper = NodePlan(f"{el.name}__{nd_input.name}", "recipe", category, recipe=recipe,
-                              interface=port_types(geo_nd),
-                              props={"mtlx_nodedef": geo_nd.name, "mtlx_defaultgeomprop": name})
-            if definition.get("space"):
-                helper.props["mtlx_strings"] = {"space": {"type": "string", "value": definition.get("space")}}
-            if definition.get("index"):
-                helper.values["index"] = ("integer", int(definition.get("index")))
-            tree.nodes.append(helper)
-            tree.links.append(LinkPlan(helper.name, geo_nd.outputs()[0].name, el.name, nd_input.name))
+            self._geomprop_helper(tree, el.name, nd_input.name, name)
+
+    def _geomprop_helper(self, tree: TreePlan, to_node: str, to_port: str, name: str) -> None:
+        """A geometric node (marked ``mtlx_defaultgeomprop``: export leaves the input unset again) reading the
+        geompropdef ``name`` names, linked into ``to_node.to_port``; nothing when no recipe reads it."""
+        definition = self._geompropdef(name)
+        if definition is None:
+            return
+        category = definition.get("geomprop") or ""
+        geo_nd = next((d for d in self.library.nodedefs_for(category)
+                       if d.outputs() and d.outputs()[0].type == definition.type), None)
+        recipe = recipe_for(geo_nd) if geo_nd is not None else None
+        if recipe is None:
+            return
+        helper = NodePlan(f"{to_node}__{to_port}", "recipe", category, recipe=recipe, interface=port_types(geo_nd),
+                          props={"mtlx_nodedef": geo_nd.name, "mtlx_defaultgeomprop": name})
+        if definition.get("space"):
+            helper.props["mtlx_strings"] = {"space": {"type": "string", "value": definition.get("space")}}
+        if definition.get("index"):
+            helper.values["index"] = ("integer", int(definition.get("index")))
+        tree.nodes.append(helper)
+        tree.links.append(LinkPlan(helper.name, geo_nd.outputs()[0].name, to_node, to_port))
 
     def _geompropdef(self, name: str) -> Element | None:
         if self._geompropdefs is None:
@@ -478,7 +485,11 @@ class Planner:
             self._add_tree(tree)
         loose = [n for n in doc_nodes if id(n) not in covered]
         outputs = [o for o in self.doc.children if isinstance(o, Output)]
-        if loose or outputs:
+        # A top-level graph input left to its defaultgeomprop reads the geometry only where the graph is used:
+        # the document group is where it is used as the document means it (a helper node feeds the input).
+        reads_geometry = any(i.get("defaultgeomprop") and not any(a in i.attrs for a in (*_CONNECTING, "value"))
+                             for g in self.doc.nodegraphs() if not g.is_functional for i in g.inputs())
+        if loose or outputs or reads_geometry:
             stem = (self.doc.filename or "document").replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
             tree = TreePlan(key=DOCUMENT_KEY, kind="group", name=f"{stem} (document)", props={"mtlx_document": 1})
             graphs = [g for g in self.doc.nodegraphs() if not g.is_functional]

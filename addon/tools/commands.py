@@ -157,6 +157,8 @@ def _export(args: argparse.Namespace) -> int:
         return EXIT_ERRORS
     report = export_materialx(args.output, materials, groups,
                               ExportOptions(surface=args.surface, flatten=args.flatten))
+    for line in report.info:
+        print(f"info: {line}")
     for line in report.warnings:
         print(line, file=sys.stderr)
     for line in report.errors:

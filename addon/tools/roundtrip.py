@@ -4,14 +4,12 @@ Renders: every output of every top-level nodegraph through Emission on the exact
 every material on the preview ball (render.setup_preview_scene, transparent film). Both sides use the same
 scene, size, samples and seed (render.RENDER_SEED), so identical Blender trees give identical pixels.
 
-Texture paths. The export is written in ``--out``, not beside the document, and keeps the document's file names
-as they were (relative ones stay relative to the *source* folder; exp/natives.finish_filenames rebases only the
-images the export itself wrote). So the re-import looks up relative names in the export's folder first and then
-in the source document's folder (``ImportOptions.texture_paths``; includes likewise through ``search_paths``),
-exactly as Blender's "Texture Folders" preference would, and the report lists every image each side loaded.
-Should the exporter rebase relative file names onto the export's folder, the structural comparison anchors
-every file name to its document's folder (fileprefix applied) before comparing, so a rebased path still counts
-as the same file and a lost or changed one does not.
+Texture paths. The export is written in ``--out``, not beside the document; export rewrites the document's
+relative file names (and fileprefixes) for that folder (exp/rebase.py), so the re-import finds the same files
+as the original with no help, and the report lists every image each side loaded (they must match). Includes
+stay relative to the source, so the re-import looks for them in the source document's folder (``search_paths``).
+The structural comparison anchors every file name to its document's folder (fileprefix applied) before
+comparing, so a rebased path still counts as the same file and a lost or changed one does not.
 
 The pixel check. Both sides render with the same seed and samples; PIXEL_TOLERANCE = 1e-4 (linear radiance)
 is the exact-colour recipe's own agreement with the core evaluation (README, Tests). It sits far below a visible
@@ -23,9 +21,10 @@ re-import of its export (forced, text-identical or not), differed by exactly 0.0
 beside it (also reformatted, so not text-identical) and the corpus's standard_surface brass_tiled, wood_tiled,
 brick_procedural, marble_solid and glass. Cycles with a fixed seed and no adaptive sampling or denoising is
 bit-deterministic on one machine; the tolerance leaves room for float noise from trees that are equivalent but
-not identical. A text-identical export can't fail the run: its re-import reads the same text and the same image
-files (checked: the lists of loaded images must match), so it builds the same trees; the second render is
-skipped and the pixels are equal by construction.
+not identical. A text-identical export (or one identical but for the file names rebased for its folder, which
+name the same files) can't fail the run: its re-import reads the same text and the same image files (checked:
+the lists of loaded images must match), so it builds the same trees; the second render is skipped and the
+pixels are equal by construction.
 """
 
 from __future__ import annotations
@@ -39,8 +38,10 @@ import bpy
 from ...mtlx_core.model import Document, Input, first_difference
 from ...mtlx_core.read import read_file
 from ...mtlx_core.resolve import resolved_filename
-from ..context import ImportOptions, is_shared_group
+from ...mtlx_core.write import to_string
+from ..context import ImportOptions
 from ..exp.pipeline import export_materialx, imported_from
+from ..exp.rebase import rebase_filenames
 from ..imp.pipeline import import_materialx
 from .preview import render_group_output
 from .render import render, setup_preview_scene
@@ -75,26 +76,15 @@ def _safe(name: str) -> str:
 
 
 def _images() -> list[str]:
-    """The image files the current import loaded (absolute, sorted). One it didn't find is listed by the name
-    the document gives it, marked missing: its guessed path depends on the folder the document was read from."""
+    """The image files the current import loaded (absolute, sorted); one it didn't find (the importer renders
+    the node's default instead, hooks.default_image) by the path it was looked for at, marked missing."""
     out = []
     for image in bpy.data.images:
         if image.source in ("FILE", "TILED") and image.filepath:
-            path = os.path.normpath(bpy.path.abspath(image.filepath))
-            missing = image.source == "FILE" and not os.path.isfile(path)
-            out.append(f"{image.get('mtlx_file', path)} (missing)" if missing else path)
+            out.append(os.path.normpath(bpy.path.abspath(image.filepath)))
+        elif image.source == "GENERATED" and image.get("mtlx_missing"):
+            out.append(f"{image['mtlx_missing']} (missing)")
     return sorted(out)
-
-
-def split_export_warnings(warnings: list[str]) -> tuple[list[str], list[str]]:
-    """(real losses, notes about the importer's shared groups). The export pre-pass expands the native nodes of
-    every gathered tree, the shared recipe and definition groups (``mx/...``) included, and warns about what
-    *their* nodes would lose; but those groups are never written (a node using one is exported from its
-    record, e.g. as the ``<standard_surface>`` it was read from), so nothing of theirs reaches the document."""
-    real, shared = [], []
-    for line in warnings:
-        (shared if is_shared_group(line.split(":", 1)[0]) else real).append(line)
-    return real, shared
 
 
 def anchored(doc: Document) -> Document:
@@ -123,6 +113,17 @@ def _structural_diff(source: Path, exported: Path) -> tuple[str | None, bool]:
     return (None, True) if again is None else (diff, False)
 
 
+def _same_but_file_names(source: Path, exported: Path) -> bool:
+    """Whether the export is the source's text with only its file names rebased for the export's folder (the
+    source written as our writer writes it, rebased as export rebases): the same files, the same trees."""
+    text = source.read_bytes()
+    doc = read_file(source)
+    if to_string(doc).encode("utf-8") != text:
+        return False  # the source is spelled otherwise (spacing, quotes): its export is a reformatting
+    rebase_filenames(doc, str(exported))
+    return to_string(doc).encode("utf-8") == exported.read_bytes()
+
+
 def roundtrip(path: str, out_dir: str) -> dict:
     source = Path(path).resolve()
     folder = Path(out_dir).resolve()
@@ -144,16 +145,17 @@ def roundtrip(path: str, out_dir: str) -> dict:
     materials, groups = imported_from(first.source)
     export = export_materialx(exported, materials, groups, source=first.source)
     report["export"] = str(exported)
-    report["export_warnings"], report["export_notes_on_shared_groups"] = split_export_warnings(export.warnings)
+    report["export_warnings"] = list(export.warnings)  # only what the export loses
+    report["export_info"] = list(export.info)
     report["unsupported"] += export.unsupported
     report["errors"] += list(getattr(export, "errors", []))
     diff, rebased = _structural_diff(source, exported)
     report["structural_diff"] = diff
     report["file_names_rebased"] = rebased
-    identical = source.read_bytes() == exported.read_bytes()
+    identical = source.read_bytes() == exported.read_bytes() or (rebased and _same_but_file_names(source, exported))
     report["text_identical"] = identical
-    # The export sits in another folder: its relative texture names and includes are the source folder's.
-    options = ImportOptions(search_paths=(str(source.parent),), texture_paths=(str(source.parent),))
+    # The export sits in another folder: its file names are rebased for it, its includes are the source's.
+    options = ImportOptions(search_paths=(str(source.parent),))
     bpy.ops.wm.read_factory_settings(use_empty=True)
     second, rebuilt = import_materialx(str(exported), options)
     if rebuilt is None:

@@ -28,6 +28,7 @@ def _id(path):
 def test_import_then_export_gives_the_document_back(path, tmp_path):
     from mtlx_bridge.addon.exp.pipeline import export_materialx, imported_from
     from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.addon.tools.roundtrip import anchored
     from mtlx_bridge.mtlx_core.model import first_difference
     from mtlx_bridge.mtlx_core.read import read_file
     from mtlx_bridge.mtlx_core.upgrade import upgrade_document
@@ -45,4 +46,5 @@ def test_import_then_export_gives_the_document_back(path, tmp_path):
     original = read_file(path)
     upgrade_document(original)  # an older document comes back as the 1.39 document the import built
     exported = read_file(out, search_paths=[path.parent])
-    assert first_difference(original, exported) is None
+    # Relative file names are rebased for the export's folder: compare the files they name.
+    assert first_difference(anchored(original), anchored(exported)) is None

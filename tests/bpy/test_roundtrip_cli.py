@@ -111,7 +111,9 @@ def test_a_missing_texture_is_reported_in_the_image_lists(tmp_path):
     from mtlx_bridge.addon.tools.roundtrip import roundtrip
 
     report = roundtrip(str(doc), str(tmp_path / "out"))
-    assert report["images"]["original"] == ["grid.png (missing)"] == report["images"]["reimport"]
+    # Listed by the path it was looked for at: the export's rebased name points at the same one.
+    missing = f"{tmp_path / 'src' / 'grid.png'} (missing)"
+    assert report["images"]["original"] == [missing] == report["images"]["reimport"]
     assert report["passed"], report  # missing on both sides alike: the round trip itself is sound
 
 

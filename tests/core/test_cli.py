@@ -319,6 +319,7 @@ def test_info_json_fields(run):
         "node_count": 4,
         "document_nodes": 2,
         "nodedefs": 0,
+        "library_versions": [],
         "includes": [],
         "nodegraphs": [{
             "name": "shadingNG", "name_path": "shadingNG", "depth": 1, "nodes": 1, "inputs": 2, "outputs": 2,
