@@ -87,6 +87,8 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
             return {"CANCELLED"}
         for line in report.warnings[:10]:
             self.report({"WARNING"}, line)
+        for line in report.info[:5]:  # what export changed on purpose, e.g. file names rebased to the new folder
+            self.report({"INFO"}, line)
         summary = f"Exported {len(report.materials)} material(s), {len(report.nodegraphs)} nodegraph(s)"
         if report.unsupported:
             names = ", ".join(item["name"] for item in report.unsupported[:5])
