@@ -226,6 +226,7 @@ class RunSummary:
     outcomes: list[FileOutcome] = field(default_factory=list)
     cancelled: bool = False
     notes: list[str] = field(default_factory=list)  # what happened to the drop target
+    pack_images: bool = False  # a zip was extracted into a temporary folder: its textures go into the .blend
 
     def line(self) -> tuple[str, str]:
         """(report level, the one line) for the whole run."""
@@ -281,7 +282,7 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
     bl_options = {"REGISTER", "UNDO", "PRESET"}  # noqa: RUF012 (Blender reads a set here)
 
     filename_ext = ".mtlx"
-    filter_glob: StringProperty(default="*.mtlx", options={"HIDDEN"})  # type: ignore[valid-type]
+    filter_glob: StringProperty(default="*.mtlx;*.zip", options={"HIDDEN"})  # type: ignore[valid-type]
     files: CollectionProperty(  # type: ignore[valid-type]
         type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"})
     directory: StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})  # type: ignore[valid-type]
@@ -326,7 +327,7 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
             self.drop_location = tuple(context.space_data.cursor_location)
 
     def paths(self) -> list[str]:
-        names = [f.name for f in self.files if f.name.lower().endswith(".mtlx")]
+        names = [f.name for f in self.files if f.name.lower().endswith((".mtlx", ".zip"))]
         if names:
             folder = self.directory or os.path.dirname(self.filepath)
             return [os.path.join(folder, n) for n in names]
@@ -347,7 +348,7 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
     def run(self, context, summary: RunSummary) -> None:
         from ..imp.pipeline import keep_imported
 
-        paths = self.paths()
+        paths = expand_packages(self.paths(), summary)
         options = import_options_from(self, context)
         with Progress(context, len(paths)) as progress:
             for index, path in enumerate(paths):
@@ -374,6 +375,8 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
                 except Exception as exc:
                     traceback.print_exc()
                     summary.notes.append(f"import log not written ({type(exc).__name__}: {exc})")
+        if summary.pack_images and any(o.imported for o in summary.outcomes):
+            bpy.ops.file.pack_all()
         try:
             self.land(summary)
         except Exception as exc:
@@ -401,8 +404,35 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
                 place_groups(tree, groups, self.drop_location)
 
 
+def expand_packages(paths: list[str], summary: RunSummary) -> list[str]:
+    """Each .zip package replaced by its .mtlx documents, extracted (safely) into ``<blend>_files/<zip name>/``
+    beside the saved .blend; an unsaved file extracts into Blender's temporary folder and packs the textures
+    into the .blend on import, so nothing points into a folder that goes away."""
+    from ..tools.packages import PackageError, extract
+
+    out: list[str] = []
+    for path in paths:
+        if not path.lower().endswith(".zip"):
+            out.append(path)
+            continue
+        blend = bpy.data.filepath
+        root = Path(blend).with_name(f"{Path(blend).stem}_files") if blend else Path(bpy.app.tempdir) / "materialx"
+        try:
+            documents = extract(path, root / Path(path).stem)
+        except PackageError as exc:
+            summary.notes.append(str(exc))
+            continue
+        if not documents:
+            summary.notes.append(f"{Path(path).name} holds no .mtlx document")
+        out += [str(d) for d in documents]
+        if documents and not blend:
+            summary.pack_images = True
+            summary.notes.append(f"{Path(path).name}: the file is not saved yet, so its textures are packed")
+    return out
+
+
 def menu_import(self, context) -> None:
-    self.layout.operator(IMPORT_SCENE_OT_materialx.bl_idname, text="MaterialX (.mtlx)")
+    self.layout.operator(IMPORT_SCENE_OT_materialx.bl_idname, text="MaterialX (.mtlx, .zip)")
 
 
 classes = (IMPORT_SCENE_OT_materialx,)

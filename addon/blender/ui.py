@@ -41,7 +41,7 @@ class MATERIALX_FH_mtlx(bpy.types.FileHandler):  # noqa: N801 (Blender's naming 
     bl_idname = "MATERIALX_FH_mtlx"
     bl_label = "MaterialX"
     bl_import_operator = IMPORT_OPERATOR
-    bl_file_extensions = ".mtlx"
+    bl_file_extensions = ".mtlx;.zip"
 
     @classmethod
     def poll_drop(cls, context) -> bool:

@@ -23,8 +23,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="addon/cli.py", description="MaterialX <-> Blender, headless")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("import", help="import a .mtlx file and save a .blend")
-    p.add_argument("file", metavar="FILE.mtlx")
+    p.add_argument("file", metavar="FILE.mtlx|PACKAGE.zip")
     p.add_argument("-o", "--output", required=True, metavar="OUT.blend")
+    p.add_argument("--extract-to", metavar="DIR",
+                   help="where a .zip package is extracted (default: OUT_files/<zip name>/ beside OUT.blend)")
+    p.add_argument("--pack-images", action="store_true", help="pack the textures into the .blend")
     p.add_argument("--report", metavar="REPORT.json", help="write the import report as JSON")
     p.add_argument("--render", metavar="OUT.png|OUT.exr", help="render a Cycles preview of the result")
     p.add_argument("--search-path", action="append", default=[], metavar="DIR")
@@ -49,12 +52,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("blend", metavar="IN.blend")
     p.add_argument("--node-group", required=True, metavar="NAME")
     p.add_argument("-o", "--output", required=True, metavar="LIB.mtlx")
+
+    from .library_cli import add_parsers as add_library_parsers
+
+    add_library_parsers(sub)
     return parser
+
+
+def _library(args: argparse.Namespace) -> int:
+    from .library_cli import run
+
+    return run(args)
 
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    handler = {"import": _import, "export": _export, "roundtrip": _roundtrip, "publish": _publish}[args.command]
+    handler = {"import": _import, "export": _export, "roundtrip": _roundtrip, "publish": _publish,
+               "library": _library}[args.command]
     from ...mtlx_core.errors import MtlxError
 
     try:
@@ -75,33 +89,62 @@ def _import(args: argparse.Namespace) -> int:
     if not Path(args.file).is_file():
         print(f"{args.file}: error: no such file", file=sys.stderr)
         return EXIT_USAGE
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    report, result = import_materialx(args.file, ImportOptions(search_paths=tuple(args.search_path),
-                                                               strict=args.strict))
-    for line in report.errors:
-        print(line, file=sys.stderr)
-    for line in report.warnings:
-        print(line, file=sys.stderr)
-    for line in rename_lines(report.renamed):
-        print(line, file=sys.stderr)
-    if args.report:
-        Path(args.report).write_text(json.dumps(report.as_dict(), indent=2))
-    if result is None:
+    documents = _documents(args)
+    if documents is None:
         return EXIT_ERRORS
-    keep_imported(result)  # Blender saves only datablocks with users: a fake user keeps what was imported
-    status = EXIT_OK
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    options = ImportOptions(search_paths=tuple(args.search_path), strict=args.strict)
+    reports, results = [], []
+    for document in documents:
+        report, result = import_materialx(str(document), options)
+        for line in [*report.errors, *report.warnings, *rename_lines(report.renamed)]:
+            print(line, file=sys.stderr)
+        reports.append(report)
+        if result is not None:
+            keep_imported(result)  # Blender saves only datablocks with users: a fake user keeps what was imported
+            results.append(result)
+    if args.report:
+        data = reports[0].as_dict() if len(reports) == 1 else {"documents": [r.as_dict() for r in reports]}
+        Path(args.report).write_text(json.dumps(data, indent=2))
+    if not results:
+        return EXIT_ERRORS
+    status = EXIT_OK if len(results) == len(reports) else EXIT_ERRORS
     if args.render:
         from .preview import render_preview
 
         try:
-            print(f"rendered {render_preview(result, args.render)}")
+            print(f"rendered {render_preview(results[0], args.render)}")
         except (ValueError, RuntimeError) as exc:  # nothing renderable, or Blender refused to render
             print(f"{args.file}: error: --render: {exc}; the .blend is written without a render", file=sys.stderr)
             status = EXIT_ERRORS
+    if args.pack_images:
+        bpy.ops.file.pack_all()
     out = str(Path(args.output).resolve())
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
     print(f"wrote {out}")
     return status
+
+
+def _documents(args: argparse.Namespace) -> list[Path] | None:
+    """The documents to import: the file itself, or every .mtlx of a zip package, extracted (safely) into
+    --extract-to or a folder beside the output .blend, ``OUT_files/<zip name>/``."""
+    from .packages import PackageError, extract
+
+    path = Path(args.file)
+    if path.suffix.lower() != ".zip":
+        return [path]
+    output = Path(args.output).resolve()
+    dest = Path(args.extract_to) if args.extract_to else output.with_name(f"{output.stem}_files") / path.stem
+    try:
+        documents = extract(path, dest)
+    except PackageError as exc:
+        print(exc, file=sys.stderr)
+        return None
+    if not documents:
+        print(f"{path}: error: the zip holds no .mtlx document", file=sys.stderr)
+        return None
+    print(f"extracted {path.name} into {dest} ({len(documents)} document(s))")
+    return documents
 
 
 def _open_blend(path: str) -> bool:
