@@ -16,7 +16,8 @@ import importlib.util
 
 # Always there: preferences first (operators read them), then the import operator, then the panel that
 # draws the operators.
-_MODULES = ("blender.preferences", "blender.operators_import", "blender.operators_export", "blender.ui")
+_MODULES = ("blender.preferences", "blender.operators_import", "blender.operators_library", "blender.operators_export",
+            "blender.ui")
 _OPTIONAL = ("blender.usd_hook",)
 _registered: list = []
 
