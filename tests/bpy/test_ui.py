@@ -134,11 +134,11 @@ def test_export_operators_register_only_with_their_module(addon):
         assert operators_export.menu_export in bpy.types.TOPBAR_MT_file_export._dyn_ui_initialize()
 
 
-def test_file_handler_claims_mtlx_for_the_import_operator(addon):
+def test_file_handler_claims_mtlx_and_zip_packages_for_the_import_operator(addon):
     import bpy
 
     handler = bpy.types.MATERIALX_FH_mtlx
-    assert handler.bl_file_extensions == ".mtlx"
+    assert handler.bl_file_extensions == ".mtlx;.zip"
     assert handler.bl_import_operator == "import_scene.materialx"
     assert issubclass(handler, bpy.types.FileHandler)
 
