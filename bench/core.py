@@ -5,16 +5,21 @@ Generates a document of ``--nodes`` nodes (default 20,000) in nodegraphs nested 
 graphs reading their parent's interface through ``interfacename``, and parents reading their children through
 ``nodegraph=``/``output=``. The document is valid for us (the script checks that validation finds no errors).
 
-Then it times, best of ``--repeat`` runs (default 5):
+Then it measures wall and CPU time, as medians of ``--runs`` alternating runs (default 5; each side runs once per
+round, so both see the same machine load; on a shared machine the CPU ratio is the steadier one):
 
-* ours:   ``read_file`` + ``Resolver.source`` on every port + ``validate_document``; the library load
-  (``load_library``, from its disk cache as a fresh process would) is timed on its own;
-* theirs: ``MaterialX.readFromXmlFile`` + ``Document.validate`` with the data libraries loaded and set with
-  ``setDataLibrary``; the library load is timed on its own too. PyMaterialX 1.39.5 does not understand nested
-  nodegraphs, so its validation complains about this document; it is timed all the same.
+* whole processes, Python start to exit: ``python -m mtlx_core validate FILE`` (library load from its disk cache,
+  read, resolve, validate) against a PyMaterialX script that imports MaterialX, loads the data libraries, reads
+  and validates the file, once with the libraries set as the document's data library (its validate then checks
+  nodes against nodedefs, as ours does) and once without (goal: ours at most 0.5x);
+* in one process: ``read_file`` against ``lxml.etree.parse`` alone (goal: at most 3x) and PyMaterialX's reader,
+  ``validate_document`` against PyMaterialX's ``Document.validate``, the library loads, and resolving every port.
+  PyMaterialX 1.39.5 does not understand nested nodegraphs, so its validation complains about this document; it
+  is timed all the same;
+* peak memory: the resident set of a whole ``validate`` process on a generated document of ``--memory-mb`` MB
+  (default 100), against the file size (goal: at most 10x).
 
-It prints a table and two ratios, ours/theirs: the per-document work alone, and with the library loads added
-(goal: at most 1.0x). Run from the repository root: ``.venv/bin/python bench/core.py``.
+Run from the repository root: ``.venv/bin/python bench/core.py``.
 """
 
 from __future__ import annotations
@@ -22,6 +27,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import resource
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -144,16 +152,64 @@ def generate(nodes: int, depth: int) -> tuple[str, int, int]:
 
 
 # -- timing -------------------------------------------------------------------------------------------------------
-def best_of(repeat: int, fn: Callable[[], object]) -> tuple[float, object]:
-    best, result = float("inf"), None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, result
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished children: unlike wall time, no waiting for a busy core."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
-def ours(path: Path, repeat: int) -> dict:
+def alternate(runs: int, pairs: dict[str, Callable[[], object]]) -> dict[str, list[tuple[float, float]]]:
+    """Run each function once per round, in turn, ``runs`` rounds; every function's (wall, CPU) seconds per run.
+    Alternating keeps both sides under the same machine load, so their ratio holds on a busy machine too."""
+    times: dict[str, list[tuple[float, float]]] = {label: [] for label in pairs}
+    for _ in range(runs):
+        for label, fn in pairs.items():
+            start, cpu = time.perf_counter(), _cpu()
+            fn()
+            times[label].append((time.perf_counter() - start, _cpu() - cpu))
+    return times
+
+
+def _process(argv: list[str]) -> Callable[[], object]:
+    """A whole process, Python start included; its output is discarded, a failure to start is not."""
+    def run() -> None:
+        done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT, check=False)
+        if done.returncode not in (0, 1):  # 1: the document has findings, which PyMaterialX's script reports too
+            raise RuntimeError(f"{argv[:3]} failed ({done.returncode}): {done.stderr.decode()[-500:]}")
+    return run
+
+
+# PyMaterialX's whole process: import, load the data libraries, read, validate; with or without the libraries
+# set as the document's data library (without it, its validate checks no node against a nodedef).
+_THEIRS_SCRIPT = """
+import sys
+import MaterialX as mx
+lib = mx.createDocument()
+mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), lib)
+doc = mx.createDocument()
+mx.readFromXmlFile(doc, sys.argv[1])
+if sys.argv[2] == "library":
+    doc.setDataLibrary(lib)
+valid, message = doc.validate()
+print(message)
+sys.exit(0 if valid else 1)
+"""
+
+# Peak resident memory of a child process, read by a parent that runs only it (RUSAGE_CHILDREN then covers it
+# alone). ru_maxrss is in KiB on Linux.
+_PEAK_SCRIPT = """
+import resource, subprocess, sys
+subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, check=False)
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
+"""
+
+
+def _in_process(path: Path, runs: int) -> tuple[dict[str, list[float]], dict]:
+    """Read, validate and parse side by side in this process: ours against lxml and PyMaterialX."""
+    import MaterialX as mx  # noqa: N813 - the package's own conventional alias
+    from lxml import etree
+
     from mtlx_core import library as library_mod
     from mtlx_core.errors import MtlxReferenceError, Severity
     from mtlx_core.model import Port
@@ -161,75 +217,129 @@ def ours(path: Path, repeat: int) -> dict:
     from mtlx_core.resolve import Resolver
     from mtlx_core.validate import validate_document
 
-    def load():
-        # What a fresh process pays: the in-memory cache is cleared, the on-disk cache is used.
-        library_mod._memory_cache.clear()
+    library_mod.load_library()  # the disk cache exists after any first run
+
+    def our_library():
+        library_mod._memory_cache.clear()  # what a fresh process pays: the on-disk cache is read
         return library_mod.load_library()
 
-    load()  # make sure the disk cache exists, as it does after any first run
-    lib_time, library = best_of(repeat, load)
+    library = our_library()
+    doc = read_file(path)
+    mx_lib = mx.createDocument()
+    mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), mx_lib)
+    mx_doc = mx.createDocument()
+    mx.readFromXmlFile(mx_doc, str(path))
+    mx_doc.setDataLibrary(mx_lib)
 
-    def run():
-        doc = read_file(path)
-        resolver = Resolver(library)
-        sources = dangling = 0
+    def resolve_all():
+        resolver, counts = Resolver(library), [0, 0]
         for el in doc.walk():
             if isinstance(el, Port):
                 try:
                     resolver.source(el)
-                    sources += 1
+                    counts[0] += 1
                 except MtlxReferenceError:
-                    dangling += 1
-        issues = validate_document(doc, library)
-        return doc, sources, dangling, issues
+                    counts[1] += 1
+        return counts
 
-    doc_time, (doc, sources, dangling, issues) = best_of(repeat, run)
-    read_time, _ = best_of(repeat, lambda: read_file(path))
-    errors = [i for i in issues if i.severity is Severity.ERROR]
-    return {"lib": lib_time, "doc": doc_time, "read": read_time, "sources": sources, "dangling": dangling,
-            "errors": errors,
-            "issues": len(issues), "elements": sum(1 for _ in doc.walk())}
-
-
-def theirs(path: Path, repeat: int) -> dict:
-    import MaterialX as mx  # noqa: N813 - the package's own conventional alias
-
-    search_path = mx.getDefaultDataSearchPath()
-    folders = mx.getDefaultDataLibraryFolders()
-
-    def load():
+    def their_library():
         lib = mx.createDocument()
-        mx.loadLibraries(folders, search_path, lib)
-        return lib
+        mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), lib)
 
-    lib_time, library = best_of(repeat, load)
+    times = alternate(runs, {
+        "read_file": lambda: read_file(path),
+        "lxml.etree.parse": lambda: etree.parse(str(path)),
+        "mx.readFromXmlFile": lambda: mx.readFromXmlFile(mx.createDocument(), str(path)),
+        "load_library": our_library,
+        "mx.loadLibraries": their_library,
+        "resolve every port": resolve_all,
+        "validate_document": lambda: validate_document(doc, library),
+        # Its validate with the data library takes ten times as long as without; one run of it is enough.
+    })
+    times["mx validate (data library)"] = alternate(1, {"v": mx_doc.validate})["v"]
+    mx_doc.setDataLibrary(mx.createDocument())
+    times["mx validate (no library)"] = alternate(runs, {"v": mx_doc.validate})["v"]
+    issues = validate_document(doc, library)
+    sources, dangling = resolve_all()
+    facts = {"elements": sum(1 for _ in doc.walk()), "issues": len(issues), "sources": sources,
+             "dangling": dangling, "errors": [i for i in issues if i.severity is Severity.ERROR],
+             "version": mx.getVersionString()}
+    return times, facts
 
-    def run():
-        doc = mx.createDocument()
-        mx.readFromXmlFile(doc, str(path))
-        doc.setDataLibrary(library)
-        return doc.validate()
 
-    doc_time, (valid, message) = best_of(repeat, run)
-    read_time, _ = best_of(repeat, lambda: mx.readFromXmlFile(mx.createDocument(), str(path)))
-    return {"lib": lib_time, "doc": doc_time, "read": read_time, "valid": valid,
-            "complaints": len(message.splitlines()), "version": mx.getVersionString(),
-            "nodedefs": len(library.getNodeDefs())}
+def _whole_process(path: Path, runs: int) -> dict[str, list[float]]:
+    python = sys.executable
+    ours = _process([python, "-m", "mtlx_core", "validate", str(path)])
+    times = alternate(runs, {
+        "ours: python -m mtlx_core validate": ours,
+        "PyMaterialX: no data library": _process([python, "-c", _THEIRS_SCRIPT, str(path), "none"]),
+    })
+    # With the data library its validate takes ten times as long: one run, between two of ours.
+    slow = alternate(1, {"ours": ours, "theirs": _process([python, "-c", _THEIRS_SCRIPT, str(path), "library"]),
+                         "ours again": ours})
+    times["ours, beside the next (2 runs)"] = slow["ours"] + slow["ours again"]
+    times["PyMaterialX: data library set"] = slow["theirs"]
+    return times
+
+
+def _peak_rss(argv: list[str]) -> int:
+    done = subprocess.run([sys.executable, "-c", _PEAK_SCRIPT, *argv], capture_output=True, text=True, cwd=ROOT,
+                          check=True)
+    return int(done.stdout.split()[-1])
+
+
+def _memory(megabytes: float, depth: int) -> dict[str, float]:
+    """Peak RSS of whole ``validate`` processes on a generated document of about ``megabytes`` MB."""
+    bytes_per_node = len(generate(20_000, depth)[0]) / 20_000
+    text, _, _ = generate(int(megabytes * 1e6 / bytes_per_node), depth)
+    fd, name = tempfile.mkstemp(prefix="bench_core_big_", suffix=".mtlx")
+    path = Path(name)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        size = path.stat().st_size
+        del text
+        ours = _peak_rss([sys.executable, "-m", "mtlx_core", "validate", str(path)])
+        # PyMaterialX without the data library: with it, validating this document would take many minutes.
+        theirs = _peak_rss([sys.executable, "-c", _THEIRS_SCRIPT, str(path), "none"])
+        floor = _peak_rss([sys.executable, "-c", "import mtlx_core.cli, mtlx_core.validate, mtlx_core.library as lib; "
+                           "lib.load_library()"])
+    finally:
+        path.unlink(missing_ok=True)
+    return {"size": size, "ours": ours, "theirs": theirs, "floor": floor}
+
+
+def _median(runs: list[tuple[float, float]], which: int) -> float:
+    return statistics.median(run[which] for run in runs)
+
+
+def _table(title: str, times: dict[str, list[tuple[float, float]]]) -> None:
+    width = max(len(label) for label in times)
+    print(f"\n{title.ljust(width)}  {'wall s':>8}  {'CPU s':>8}  runs  (medians)")
+    print(f"{'-' * width}  {'-' * 8}  {'-' * 8}  ----")
+    for label, runs in times.items():
+        print(f"{label.ljust(width)}  {_median(runs, 0):8.4f}  {_median(runs, 1):8.4f}  {len(runs):4d}")
+
+
+def _ratio(label: str, ours: list[tuple[float, float]], theirs: list[tuple[float, float]],
+           goal: float | None) -> None:
+    wall = _median(ours, 0) / _median(theirs, 0)
+    cpu = _median(ours, 1) / _median(theirs, 1)
+    target = f"  (goal <= {goal:.2f}x)" if goal is not None else ""
+    print(f"{label:54s} {wall:6.2f}x {cpu:6.2f}x{target}")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, default=20_000, help="nodes in the generated document (default 20000)")
     parser.add_argument("--depth", type=int, default=6, help="nodegraph nesting depth (default 6)")
-    parser.add_argument("--repeat", type=int, default=5, help="runs per measurement; the best is kept (default 5)")
+    parser.add_argument("--runs", type=int, default=5, help="alternating runs per measurement (default 5)")
+    parser.add_argument("--memory-mb", type=float, default=100.0,
+                        help="size of the document for the peak-memory case, in MB (default 100; 0 skips it)")
     parser.add_argument("--keep", metavar="FILE", help="also write the generated document here")
     args = parser.parse_args(argv)
-    if args.nodes < 10 or args.depth < 1 or args.repeat < 1:
-        parser.error("--nodes must be at least 10, --depth and --repeat at least 1")
-    if importlib.util.find_spec("mtlx_core.validate") is None:
-        print("bench/core.py: mtlx_core/validate.py is not there yet: nothing to benchmark validation with",
-              file=sys.stderr)
-        return 2
+    if args.nodes < 10 or args.depth < 1 or args.runs < 1 or args.memory_mb < 0:
+        parser.error("--nodes must be at least 10, --depth and --runs at least 1, --memory-mb at least 0")
     if importlib.util.find_spec("MaterialX") is None:
         print("bench/core.py: the MaterialX Python package is not installed (it is in requirements.txt)",
               file=sys.stderr)
@@ -244,38 +354,45 @@ def main(argv: list[str] | None = None) -> int:
         if args.keep:
             Path(args.keep).write_text(text, encoding="utf-8")
         print(f"document: {node_count} nodes in {graph_count} nodegraphs nested {args.depth} deep, "
-              f"{text.count(chr(10))} lines, {len(text) / 1e6:.1f} MB; best of {args.repeat}")
-        a = ours(path, args.repeat)
-        b = theirs(path, args.repeat)
+              f"{text.count(chr(10))} lines, {len(text) / 1e6:.1f} MB; {args.runs} alternating runs")
+        inside, facts = _in_process(path, args.runs)
+        if facts["errors"]:
+            print("our validation found errors in the generated document; it must be valid:", file=sys.stderr)
+            for issue in facts["errors"][:10]:
+                print(f"  {issue}", file=sys.stderr)
+            return 1
+        whole = _whole_process(path, args.runs)
     finally:
         path.unlink(missing_ok=True)
 
-    if a["errors"]:
-        print("our validation found errors in the generated document; it must be valid:", file=sys.stderr)
-        for issue in a["errors"][:10]:
-            print(f"  {issue}", file=sys.stderr)
-        return 1
-    rows = [
-        ("ours: load_library (disk cache)", a["lib"]),
-        ("ours: read + resolve all ports + validate", a["doc"]),
-        ("  of which read_file (timed alone)", a["read"]),
-        (f"PyMaterialX {b['version']}: loadLibraries", b["lib"]),
-        ("PyMaterialX: readFromXmlFile + validate", b["doc"]),
-        ("  of which readFromXmlFile (timed alone)", b["read"]),
-    ]
-    width = max(len(label) for label, _ in rows)
-    print(f"\n{'step'.ljust(width)}  {'seconds':>9}")
-    print(f"{'-' * width}  {'-' * 9}")
-    for label, seconds in rows:
-        print(f"{label.ljust(width)}  {seconds:9.4f}")
-    print(f"\nours: {a['elements']} elements, {a['sources']} ports resolved, {a['dangling']} dangling, "
-          f"{a['issues']} validation findings (0 errors)")
-    print(f"PyMaterialX: validate() returned {b['valid']} with {b['complaints']} complaint lines "
-          "(it does not understand nested nodegraphs)")
-    ratio_doc = a["doc"] / b["doc"]
-    ratio_all = (a["doc"] + a["lib"]) / (b["doc"] + b["lib"])
-    print(f"\nratio ours/theirs, document work only:      {ratio_doc:5.2f}x  (goal <= 1.00x)")
-    print(f"ratio ours/theirs, library loads included:  {ratio_all:5.2f}x  (goal <= 1.00x)")
+    _table("whole process (python start to exit)", whole)
+    _table("in one process", inside)
+    print(f"\nours: {facts['elements']} elements, {facts['sources']} ports resolved, {facts['dangling']} dangling, "
+          f"{facts['issues']} validation findings (0 errors); PyMaterialX {facts['version']}, which does not "
+          "understand nested nodegraphs and complains about them")
+    print()
+    ours_whole = whole["ours: python -m mtlx_core validate"]
+    print(f"{'ratio ours/theirs':54s} {'wall':>7} {'CPU':>7}")
+    _ratio("whole validate vs PyMaterialX's (data library set)", whole["ours, beside the next (2 runs)"],
+           whole["PyMaterialX: data library set"], 0.5)
+    _ratio("whole validate vs PyMaterialX's (no data library)", ours_whole, whole["PyMaterialX: no data library"],
+           0.5)
+    _ratio("read_file vs lxml.etree.parse", inside["read_file"], inside["lxml.etree.parse"], 3.0)
+    _ratio("read_file vs mx.readFromXmlFile", inside["read_file"], inside["mx.readFromXmlFile"], None)
+    _ratio("validate_document vs mx validate (data library set)", inside["validate_document"],
+           inside["mx validate (data library)"], None)
+    _ratio("validate_document vs mx validate (no library)", inside["validate_document"],
+           inside["mx validate (no library)"], None)
+    _ratio("load_library vs mx.loadLibraries", inside["load_library"], inside["mx.loadLibraries"], None)
+
+    if args.memory_mb:
+        mem = _memory(args.memory_mb, args.depth)
+        size = mem["size"]
+        print(f"\npeak RSS, validate of a generated {size / 1e6:.0f} MB document (whole process):")
+        print(f"  ours:        {mem['ours'] / 1e6:7.0f} MB = {mem['ours'] / size:5.2f}x the file  (goal <= 10x)")
+        print(f"  PyMaterialX: {mem['theirs'] / 1e6:7.0f} MB = {mem['theirs'] / size:5.2f}x the file  "
+              "(no data library)")
+        print(f"  floor:       {mem['floor'] / 1e6:7.0f} MB (our modules imported and the library loaded, no document)")
     return 0
 
 

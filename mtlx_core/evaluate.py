@@ -33,7 +33,8 @@ on the ``mtlx_core.evaluate`` logger). ``target_colorspace`` and ``target_units`
 
 Numbers: values are computed in Python floats (float64), while MaterialX targets compute in float32, so results
 may differ from a renderer's in the 7th significant digit (the noises compute in float32, as MaterialX does:
-mtlx_core/noise.py). Texture, flake noise, frame/time and derivative-based nodes are not constant-evaluable and raise MtlxEvalError naming the blocking node.
+mtlx_core/noise.py). Texture, flake noise, frame/time and derivative-based nodes are not constant-evaluable and
+raise MtlxEvalError naming the blocking node.
 """
 
 from __future__ import annotations

@@ -26,7 +26,9 @@ from .read import read_file
 # Folders of a standard library root that hold definitions and nodegraph implementations. Code-generator
 # folders (genglsl, genosl, …) hold only target implementations and are skipped.
 STANDARD_FOLDERS = ("stdlib", "pbrlib", "bxdf", "lights", "nprlib", "cmlib")
-_CACHE_VERSION = "5"
+_CACHE_VERSION = "6"  # 6: elements without namespace declarations share one mapping
+# Separates a node's outputs from its inputs in a match key; not a name an input can have.
+_OUTPUT_MARK = "<output>"
 
 
 def _module_dir(name: str) -> Path | None:
@@ -176,9 +178,15 @@ class Library:
         """The nodedef of a node, as MaterialX picks it: explicit ``nodedef=``, else category, output type and
         input types must fit; the default version is preferred."""
         # Nodes of one signature always match the same nodedef; large documents repeat a few signatures.
-        key = (self.category_of(node), node.type, node.get("version"), node.get("nodedef"),
-               tuple((c.attrs.get("name"), c.attrs.get("type")) for c in node.children if isinstance(c, Input)),
-               tuple(c.attrs.get("name") for c in node.children if isinstance(c, Output)))
+        attrs = node.attrs
+        signature: list[str | None] = [self.category_of(node), attrs.get("type"), attrs.get("version"),
+                                       attrs.get("nodedef")]
+        for c in node.children:
+            if isinstance(c, Input):
+                signature += (c.attrs.get("name"), c.attrs.get("type"))
+            elif isinstance(c, Output):
+                signature += (_OUTPUT_MARK, c.attrs.get("name"))
+        key = tuple(signature)
         try:
             return self._match_cache[key]
         except KeyError:

@@ -8,6 +8,8 @@ thousands of levels deep never hit Python's recursion limit.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 from collections.abc import Iterator
 
 # Element kinds MaterialX 1.38/1.39 define. Inside a document or a nodegraph, any other tag is a node whose
@@ -61,6 +63,28 @@ LEGACY_KINDS = frozenset(
 INHERITED_ATTRIBUTES = ("colorspace", "fileprefix", "geomprefix", "namespace", "target")
 
 
+class _NoDeclarations(dict):
+    """The namespace declarations of an element that makes none: one empty mapping shared by all of them (most
+    elements of a large document), read-only so that no element's change can reach the others."""
+
+    __slots__ = ()
+
+    def _refuse(self, *_args: object, **_kwargs: object) -> None:
+        raise TypeError("an element without namespace declarations shares this mapping; assign a new dict")
+
+    __setitem__ = __delitem__ = __ior__ = clear = pop = popitem = setdefault = update = _refuse  # type: ignore
+
+    def __reduce__(self) -> tuple:
+        return (_no_declarations, ())  # one shared mapping after unpickling too
+
+
+def _no_declarations() -> _NoDeclarations:
+    return NO_NSDECLS
+
+
+NO_NSDECLS = _NoDeclarations()
+
+
 class Comment:
     """An XML comment, kept in its place among an element's children."""
 
@@ -89,8 +113,8 @@ class Element:
     def __init__(self, tag: str, attrs: dict[str, str] | None = None, line: int | None = None):
         self.tag = tag
         self.attrs: dict[str, str] = dict(attrs) if attrs else {}
-        # xmlns declarations made on this element, in order, as written (prefix -> uri).
-        self.nsdecls: dict[str, str] = {}
+        # xmlns declarations made on this element, in order, as written (prefix -> uri); to add one, assign a dict.
+        self.nsdecls: dict[str, str] = NO_NSDECLS
         self.children: list[Element | Comment] = []
         self.parent: Element | None = None
         self.line = line
@@ -164,11 +188,12 @@ class Element:
     def walk(self) -> Iterator[Element]:
         """This element and every descendant element, in document order, without recursion."""
         stack: list[Element] = [self]
+        pop, extend = stack.pop, stack.extend
         while stack:
-            el = stack.pop()
+            el = pop()
             yield el
-            kids = [c for c in el.children if isinstance(c, Element)]
-            stack.extend(reversed(kids))
+            if el.children:  # most elements of a large document are leaves
+                extend([c for c in reversed(el.children) if c.__class__ is not Comment])
 
     def ancestors(self) -> Iterator[Element]:
         el = self.parent
@@ -490,3 +515,16 @@ def make_element(tag: str, attrs: dict[str, str] | None = None, parent: Element 
     if parent is not None:
         parent.add(el)
     return el
+
+
+@contextlib.contextmanager
+def paused_collection() -> Iterator[None]:
+    """Pause the cycle collector while a document is built or checked: tens of thousands of new objects in a row
+    make it run over and over, and nothing made then is garbage before the whole job is done."""
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()

@@ -5,9 +5,11 @@ parser sees the bytes; that closes entity expansion (billion laughs) and XXE at 
 entity resolution, DTD loading and the network all off. XIncludes are resolved here, not by libxml2, against
 the including file's folder and the search path only; URLs are refused.
 
-libxml2 refuses documents nested deeper than 2048 elements even with ``huge_tree``. Those (and only those) are
-read with the standard library's expat under the same rules; both parsers feed one builder, and a test proves
-they build identical models.
+A plain document (no namespace, no prefixed name, an encoding expat decodes, nothing to recover: nearly every
+file) is read by expat straight into the model (``read_fast.py``); anything else, or anything that path gives up
+on, is read here. libxml2 refuses documents nested deeper than 2048 elements even with ``huge_tree``. Those (and
+only those) are read with the standard library's expat under the same rules; both parsers feed one builder, and
+tests prove that the three ways build identical models.
 
 Recovery mode (on by default, off with ``strict=True``): MaterialX's own reader takes two kinds of not-quite-XML
 found in real files. An undeclared prefix such as ``<npr_test:toon_shade>`` is MaterialX's namespace syntax, so
@@ -24,12 +26,13 @@ import xml.parsers.expat
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from lxml import etree
-
 from .errors import Issue, MtlxIncludeError, MtlxParseError, MtlxSecurityError, Severity
-from .model import XINCLUDE_NS, Comment, Document, Element, Include, make_element
+from .model import NO_NSDECLS, XINCLUDE_NS, Comment, Document, Element, Include, make_element
+from .read_fast import element_text, read_plain
 
-_LXML_MAX_DEPTH = 2048
+# lxml.etree, imported when the general reader first runs: plain documents never need it, and its import is a
+# tenth of a small document's whole validate process.
+etree = None
 _SENTINEL_NS = "urn:x-mtlx-undeclared:"
 _DTD_RE = re.compile(rb"<!(DOCTYPE|ENTITY)", re.IGNORECASE)
 _DECL_RE = re.compile(rb"^\s*(<\?xml[^>]*\?>)")
@@ -37,6 +40,7 @@ _URL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
 _PREFIX_RE = re.compile(r"[<\s/]([A-Za-z_][\w.-]*):[A-Za-z_][\w.-]*")
 _RUN_TOGETHER_RE = re.compile(r"<([A-Za-z_][\w:]*)=")
 _ENCODING_RE = re.compile(rb"""^\s*<\?xml[^>]*?\sencoding\s*=\s*["']([A-Za-z0-9._-]+)["']""")
+_EXPAT_CODEC_RE = re.compile(r"(utf-?8|(us-)?ascii|iso[-_]?8859[-_]1|latin-?1)$")
 _ASCII_SUPERSET_RE = re.compile(r"(utf-?8|(us-)?ascii|iso[-_]?8859[-_]\d+|latin-?\d|(windows|cp)-?125\d)$")
 # Start tags and comments, for their lines; '<' can't occur in attribute values or text of well-formed XML.
 _MARKUP_RE = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<(?=[^/!?])", re.DOTALL)
@@ -80,15 +84,21 @@ def _real(path: Path) -> Path:
 def _read(data: bytes, filename: str, roots: list[Path], strict: bool, stack: list[Path],
           cache: dict[Path, Document]) -> Document:
     _refuse_dtd(data, filename)
-    builder = _Builder(filename)
-    try:
-        _parse_with_lxml(data, filename, builder, strict)
-    except _TooDeepError:
-        builder = _parse_deep(data, filename, strict)
-    doc = builder.finish()
+    # Plain documents (nearly all) take the fast path; it gives up, having built nothing, on anything else. Only
+    # encodings expat decodes itself go there: others are libxml2's to decode, as they always were.
+    doc = read_plain(data, filename) if _EXPAT_CODEC_RE.match(_parser_codec(data)) else None
+    plain = doc is not None
+    if doc is None:
+        builder = _Builder(filename)
+        try:
+            _parse_with_lxml(data, filename, builder, strict)
+        except _TooDeepError:
+            builder = _parse_deep(data, filename, strict)
+        doc = builder.finish()
     match = _DECL_RE.match(data)
     doc.xml_declaration = match.group(1).decode("ascii", "replace") if match else None
-    _load_includes(doc, filename, roots, strict, stack, cache)
+    if not plain:  # an <xi:include> has a prefix: a plain document has none
+        _load_includes(doc, filename, roots, strict, stack, cache)
     return doc
 
 
@@ -172,7 +182,7 @@ class _Builder:
             el: Element = self.doc
         else:
             el = make_element(tag, plain, self.stack[-1], line)
-        el.nsdecls = ns
+        el.nsdecls = ns or NO_NSDECLS
         self.stack.append(el)
         self.texts.append(None)
 
@@ -193,14 +203,7 @@ class _Builder:
         el = self.stack.pop()
         parts = self.texts.pop()
         if parts:
-            text = "".join(parts)
-            # Indentation is not content: only text with something in it is kept. Beside child elements, the
-            # whitespace around it is the layout's (the writer indents children), so it is stripped there;
-            # otherwise writing and reading again would grow it every time.
-            if not text.strip():
-                el.text = None
-            else:
-                el.text = text.strip() if el.children else text
+            el.text = element_text(parts, bool(el.children))
         self.declared.pop()
         self.scopes.pop()
 
@@ -231,14 +234,24 @@ class _Builder:
 
 
 # -- lxml -------------------------------------------------------------------------------------------------------
+def _lxml():  # -> the lxml.etree module
+    global etree  # the one lazy import of this module
+    if etree is None:
+        from lxml import etree as module
+
+        etree = module
+    return etree
+
+
 def _safe_parser() -> etree.XMLParser:
-    return etree.XMLParser(
+    return _lxml().XMLParser(
         resolve_entities=False, no_network=True, load_dtd=False, dtd_validation=False, huge_tree=True,
         remove_comments=False, remove_pis=True, strip_cdata=True, collect_ids=False)
 
 
 def _parse_with_lxml(data: bytes, filename: str, builder: _Builder, strict: bool) -> None:
     parsed = data
+    _lxml()
     try:
         root = etree.fromstring(data, _safe_parser())
     except etree.XMLSyntaxError as exc:

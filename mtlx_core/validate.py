@@ -61,9 +61,11 @@ from .model import (
     Node,
     NodeDef,
     NodeGraph,
+    Output,
     Port,
     Token,
     is_unknown_kind,
+    paused_collection,
 )
 from .resolve import Resolver, Step, interface_graph_of, scope_of
 from .validate_types import (
@@ -97,7 +99,8 @@ def validate_document(doc: Document, library: Library | None = None, *, strict: 
     keeps its default) instead of an error. ``read_version``: the version the document declared when it was read,
     for a document upgraded since (its missing nodedefs are judged as the old document's were).
     """
-    return _Validator(doc, library, strict, read_version).run()
+    with paused_collection():
+        return _Validator(doc, library, strict, read_version).run()
 
 
 class _Validator:
@@ -116,7 +119,11 @@ class _Validator:
         self.resolver = Resolver(self.defs)
         # (document-order index, sequence, issue): sorted once at the end.
         self.issues: list[tuple[int, int, Issue]] = []
-        self.order: dict[int, int] = {}
+        # Document-order index by element id, built only when an issue found after the walk needs it.
+        self._order_map: dict[int, int] | None = None
+        # Whether an element is of an unknown kind depends on its class, tag and parent tag only.
+        self._unknown: dict[tuple, bool] = {}
+        self._functional: dict[int, bool] = {}  # by graph id
         # The dependency graph: vertex ids by element id, the elements, and each vertex's successors.
         self.vertex: dict[int, int] = {}
         self.elements: list[Element] = []
@@ -130,10 +137,10 @@ class _Validator:
 
     def run(self) -> list[Issue]:
         doc = self.doc
-        for index, el in enumerate(doc.walk()):
-            self.order[id(el)] = index
-            if el is not doc:
-                self._check_element(el, index)
+        walk = doc.walk()
+        next(walk)  # the document itself
+        for index, el in enumerate(walk, 1):
+            self._check_element(el, index)
         self._check_includes()
         self._check_cycles()
         self._check_unused_inputs()
@@ -143,13 +150,24 @@ class _Validator:
     # -- reporting --------------------------------------------------------------------------------------------
     def _report(self, el: Element, severity: Severity, code: str, message: str, index: int | None = None) -> None:
         if index is None:
-            index = self.order.get(id(el), len(self.order))
+            order = self._order()
+            index = order.get(id(el), len(order))
         issue = Issue(severity, message, self.file, el.line, el.name_path or el.tag, code)
         self.issues.append((index, len(self.issues), issue))
 
+    def _order(self) -> dict[int, int]:
+        if self._order_map is None:
+            self._order_map = {id(el): i for i, el in enumerate(self.doc.walk())}
+        return self._order_map
+
     # -- one element ------------------------------------------------------------------------------------------
     def _check_element(self, el: Element, index: int) -> None:
-        if is_unknown_kind(el):
+        parent = el.parent
+        key = (el.__class__, el.tag, parent.tag if parent is not None else None)
+        unknown = self._unknown.get(key)
+        if unknown is None:
+            unknown = self._unknown[key] = is_unknown_kind(el)
+        if unknown:
             where = f"<{el.parent.tag}>" if el.parent is not None else "the document"
             self._report(el, WARNING, "unknown-element",
                          f"unknown element <{el.tag}> in {where}; kept as is", index)
@@ -160,20 +178,11 @@ class _Validator:
                 self._report(el, ERROR, "missing-attribute", "<xi:include> has no href", index)
             return
         self._check_name(el, index)
-        if isinstance(el, Port):
-            self._check_port(el, index)
-        elif isinstance(el, Node):
-            self._check_node(el, index)
-        elif isinstance(el, NodeGraph):
-            self._check_graph(el, index)
-        elif isinstance(el, NodeDef):
-            if not el.attrs.get("node"):
-                self._report(el, ERROR, "missing-attribute", f"nodedef '{el.name}' has no node attribute", index)
-            self._check_shadowing(el, index)
-        elif isinstance(el, Implementation):
-            self._check_implementation(el, index)
-        elif isinstance(el, Token):
-            self._check_value(el, el.attrs.get("type"), index)
+        check = self._checks.get(el.__class__)
+        if check is None:  # a class of its own: the nearest known base decides
+            check = self._checks[el.__class__] = next(
+                (c for cls, c in self._checks.items() if cls is not Element and isinstance(el, cls)), _no_check)
+        check(self, el, index)
 
     def _check_name(self, el: Element, index: int) -> None:
         name = el.attrs.get("name")
@@ -216,7 +225,7 @@ class _Validator:
                     self._report(inp, WARNING, "undeclared-input",
                                  f"input '{inp.name}' is not declared by nodedef '{nodedef.name}', which matches "
                                  f"the rest of node '{node.name}'; the input is ignored (MaterialX: node interface "
-                                 "error)", self.order.get(id(inp), index))
+                                 "error)", index)
                 return
             category = self.defs.category_of(node)
             known = len(self.defs.nodedefs_for(category))
@@ -256,6 +265,15 @@ class _Validator:
                      f"nodedef '{nodedef.name}' has the name of a different library definition{where}; this "
                      "document's definition replaces the library's for every node that uses it", index)
 
+    def _check_nodedef(self, nodedef: NodeDef, index: int) -> None:
+        if not nodedef.attrs.get("node"):
+            self._report(nodedef, ERROR, "missing-attribute", f"nodedef '{nodedef.name}' has no node attribute",
+                         index)
+        self._check_shadowing(nodedef, index)
+
+    def _check_token(self, token: Token, index: int) -> None:
+        self._check_value(token, token.attrs.get("type"), index)
+
     def _check_graph(self, graph: NodeGraph, index: int) -> None:
         name = graph.nodedef_name
         if name and self.has_library and self.resolver.nodedef_of_graph(graph) is None:
@@ -278,10 +296,16 @@ class _Validator:
             self._check_value(port, port_type, index)
         if isinstance(owner, Node) and isinstance(port, Input):
             self._check_bindings(port, index)
-        if isinstance(owner, NodeGraph) and isinstance(port, Input) and not self.resolver.is_functional(owner):
+        if isinstance(owner, NodeGraph) and isinstance(port, Input) and not self._is_functional(owner):
             self.interface_inputs.append(port)
         if isinstance(owner, (Node, NodeGraph, Document)) and not port.attrs.keys().isdisjoint(_CONNECTION_ATTRS):
             self._check_connection(port, owner, index)
+
+    def _is_functional(self, graph: NodeGraph) -> bool:
+        functional = self._functional.get(id(graph))
+        if functional is None:
+            functional = self._functional[id(graph)] = self.resolver.is_functional(graph)
+        return functional
 
     def _check_missing_type(self, port: Port, owner: Element | None, index: int) -> str | None:
         """A port without type: a node's port may take it from the nodedef; elsewhere type is required."""
@@ -319,6 +343,9 @@ class _Validator:
     def _check_bindings(self, port: Input, index: int) -> None:
         """MaterialX's rule for node inputs: exactly one binding (a value, or one connection)."""
         attrs = port.attrs
+        count = ("interfacename" in attrs) + ("nodegraph" in attrs) + ("nodename" in attrs) + ("value" in attrs)
+        if count == 1 and "output" not in attrs:
+            return  # the common case: one binding
         bindings = [a for a in ("interfacename", "nodegraph", "nodename") if a in attrs]
         if "output" in attrs and not ("nodegraph" in attrs or "nodename" in attrs):
             bindings.append("output")
@@ -411,20 +438,19 @@ class _Validator:
 
     # -- the dependency graph ---------------------------------------------------------------------------------
     def _vertex_of(self, el: Element) -> int:
-        key = id(el)
-        v = self.vertex.get(key)
-        if v is None:
-            v = self.vertex[key] = len(self.elements)
+        v = self.vertex.setdefault(id(el), len(self.elements))
+        if v == len(self.elements):
             self.elements.append(el)
             self.edges.append([])
         return v
 
     def _add_edge(self, source: Element, target: Element) -> None:
-        self.edges[self._vertex_of(source)].append(self._vertex_of(target))
+        v = self._vertex_of(source)
+        self.edges[v].append(self._vertex_of(target))
 
     def _check_cycles(self) -> None:
-        order = self.order
         for component in strongly_connected(self.edges):
+            order = self._order()
             start = min(component, key=lambda v: order.get(id(self.elements[v]), len(order)))
             path = [self.elements[v] for v in cycle_through(start, set(component), self.edges)]
             extra = len(component) - (len(path) - 1)
@@ -473,6 +499,19 @@ class _Validator:
                 self._report(el, ERROR, "duplicate-name",
                              f"duplicate name '{el.name}': the included file '{inc.href}'{where} defines it too; "
                              "MaterialX keeps the included element and drops this one")
+
+
+def _no_check(_validator: _Validator, _el: Element, _index: int) -> None:
+    """Elements whose name is all there is to check."""
+
+
+# What is checked of each kind of element beyond its name, by class (subclasses find their base's).
+_Validator._checks = {
+    Input: _Validator._check_port, Output: _Validator._check_port, Port: _Validator._check_port,
+    Node: _Validator._check_node,
+    NodeGraph: _Validator._check_graph, NodeDef: _Validator._check_nodedef,
+    Implementation: _Validator._check_implementation, Token: _Validator._check_token, Element: _no_check,
+}
 
 
 def _dangling_code(port: Port) -> str:

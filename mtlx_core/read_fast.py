@@ -1,0 +1,174 @@
+"""The reader's fast path: a plain document read by expat straight into the model, with no XML tree in between.
+
+Plain means what nearly every MaterialX file is: an encoding expat decodes itself, no namespace declaration, no
+prefixed tag or attribute name, nesting within libxml2's limit, and nothing to recover. Such a document needs none
+of the general reader's namespace bookkeeping, so each start tag becomes a model element in one step, taking its
+line from expat (the line where the tag begins, as messages want). No XML tree is built beside the model, and
+repeated attribute values share one string, which together cut the peak memory of validating a large document to
+a third.
+
+Anything else (a namespace, a prefix, malformed XML, deeper nesting) makes ``read_plain`` return None before the
+caller sees a model, and the general reader in ``read.py`` reads the document as it always has, with libxml2's
+messages and the recovery rules; so this path changes no result, only the time. The caller refuses DTDs before
+either path runs; one that slips through to expat still ends this path.
+"""
+
+from __future__ import annotations
+
+import xml.parsers.expat
+
+from .model import NO_NSDECLS, Comment, Document, Element, element_class, paused_collection
+
+# libxml2's nesting limit. A deeper document is the general reader's too: it reads those with expat on its own
+# (and a test holds it to that).
+LIBXML2_MAX_DEPTH = 2048
+
+
+class _NotPlainError(Exception):
+    """The document needs the general reader."""
+
+
+def read_plain(data: bytes, filename: str) -> Document | None:
+    """The model of a plain document, or None when the general reader must read it."""
+    parser = xml.parsers.expat.ParserCreate()
+    parser.buffer_text = True
+    parser.buffer_size = 1 << 16
+    parser.SetParamEntityParsing(xml.parsers.expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    stack: list[Element] = []  # the open elements
+    root: list[Document] = []  # the document, once its element has closed
+    prolog: list[Comment] = []
+    epilog: list[Comment] = []
+    # The element class of each (parent tag, tag), and every attribute name already seen to be plain: a few dozen
+    # distinct names repeat over the whole document, so each is classified once.
+    classes: dict[str, dict[str, type[Element]]] = {}
+    plain_names: set[str] = set()
+    new = object.__new__
+    pop = stack.pop
+
+    # One string object per distinct attribute value: types, interface names and the node names that
+    # connections repeat recur thousands of times in a large document.
+    values: dict[str, str] = {}
+    same = values.setdefault
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        if not plain_names.issuperset(attrs):
+            _check_names(attrs, plain_names)
+        for key, value in attrs.items():
+            attrs[key] = same(value, value)
+        if not stack:
+            if tag != "materialx":
+                raise _NotPlainError  # the general reader words the error
+            stack.append(Document(tag, attrs, parser.CurrentLineNumber))
+            return
+        if len(stack) >= LIBXML2_MAX_DEPTH:
+            raise _NotPlainError
+        parent = stack[-1]
+        try:
+            cls = classes[parent.tag][tag]
+        except KeyError:
+            cls = _classify(classes, tag, parent.tag)
+        # The fields Element.__init__ sets (a test checks that every slot is), without its copy of the attributes:
+        # expat's dict is new and ours.
+        el = new(cls)
+        el.tag = tag
+        el.attrs = attrs
+        el.nsdecls = NO_NSDECLS
+        el.children = []
+        el.parent = parent
+        el.line = parser.CurrentLineNumber
+        el.text = None
+        el._index = None
+        parent.children.append(el)
+        stack.append(el)
+
+    def comment(text: str) -> None:
+        c = Comment(text, parser.CurrentLineNumber)
+        if stack:
+            c.parent = stack[-1]
+            stack[-1].children.append(c)
+        elif root:
+            epilog.append(c)
+        else:
+            prolog.append(c)
+
+    def end(_tag: str) -> None:
+        el = pop()
+        if not stack:
+            root.append(el)
+
+    def refuse(*_args: object) -> None:
+        raise _NotPlainError
+
+    texts: dict[int, tuple[Element, list[str]]] = {}
+
+    def character_data(text: str) -> None:
+        if stack:
+            entry = texts.get(id(stack[-1]))
+            if entry is None:
+                texts[id(stack[-1])] = (stack[-1], [text])
+            else:
+                entry[1].append(text)
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.CommentHandler = comment
+    parser.StartDoctypeDeclHandler = refuse
+    parser.EntityDeclHandler = refuse
+    if _may_have_text(data):
+        parser.CharacterDataHandler = character_data
+    try:
+        with paused_collection():
+            parser.Parse(data, True)
+    except (xml.parsers.expat.ExpatError, _NotPlainError, ValueError, LookupError):  # an encoding expat lacks
+        return None
+    if not root:
+        return None
+    doc = root[0]
+    for el, parts in texts.values():
+        el.text = element_text(parts, bool(el.children))
+    doc.filename = filename
+    doc.prolog = prolog
+    doc.epilog = epilog
+    return doc
+
+
+def element_text(parts: list[str], has_children: bool) -> str | None:
+    """An element's text from its character data in document order, as both readers keep it."""
+    text = "".join(parts)
+    # Indentation is not content: only text with something in it is kept. Beside child elements, the whitespace
+    # around it is the layout's (the writer indents children), so it is stripped there; otherwise writing and
+    # reading again would grow it every time.
+    if not text.strip():
+        return None
+    return text.strip() if has_children else text
+
+
+def _check_names(attrs: dict[str, str], plain_names: set[str]) -> None:
+    for name in attrs:
+        if name not in plain_names:
+            # A prefix (``xml:lang``, MaterialX's ``npr:node``) or a namespace declaration: the general reader's.
+            if ":" in name or name == "xmlns":
+                raise _NotPlainError
+            plain_names.add(name)
+
+
+def _classify(classes: dict[str, dict[str, type[Element]]], tag: str, parent_tag: str) -> type[Element]:
+    if ":" in tag:
+        raise _NotPlainError
+    cls = classes.setdefault(parent_tag, {})[tag] = element_class(tag, parent_tag)
+    return cls
+
+
+def _may_have_text(data: bytes) -> bool:
+    """Whether any element may hold text other than whitespace (a false yes only costs time).
+
+    With the whitespace taken out, each '>' of a document without text is followed by '<', except the last one;
+    CDATA sections are text too.
+    """
+    if b"<![CDATA[" in data:
+        return True
+    squeezed = data.translate(None, b" \t\r\n")
+    return squeezed.count(b">") - squeezed.count(b"><") != int(squeezed.endswith(b">"))
+
+
+__all__ = ["element_text", "read_plain"]
