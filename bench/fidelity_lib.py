@@ -137,9 +137,11 @@ class Reference:
         opts.targetColorSpaceOverride = "lin_rec709"
         opts.targetDistanceUnit = "meter"
         # OSL's texture() puts t = 0 at the top of the image (OIIO's convention, which Cycles' OSL follows) while
-        # MaterialX's texcoord (0, 0) is the image's lower left: a host must ask for the flip (measured: without it
-        # the reference shows the checker sample upside down against Blender's Image Texture).
-        opts.fileTextureVerticalFlip = True
+        # MaterialX's texcoord (0, 0) is the image's lower left: a host whose OSL texture() has t = 0 at the top
+        # (Cycles in 4.5 and 5.0; 5.3 puts it at the bottom, measured) must ask for the flip.
+        from mtlx_bridge.addon.blender import compat
+
+        opts.fileTextureVerticalFlip = compat.osl_texture_origin_at_top()
         return ctx
 
     def load(self, text: str, folder: str | os.PathLike | None = None):

@@ -26,7 +26,7 @@ from .read import read_file
 # Folders of a standard library root that hold definitions and nodegraph implementations. Code-generator
 # folders (genglsl, genosl, …) hold only target implementations and are skipped.
 STANDARD_FOLDERS = ("stdlib", "pbrlib", "bxdf", "lights", "nprlib", "cmlib")
-_CACHE_VERSION = "6"  # 6: elements without namespace declarations share one mapping
+_CACHE_VERSION = "7"  # 7: later standard libraries fill in what the first lacks
 # Separates a node's outputs from its inputs in a match key; not a name an input can have.
 _OUTPUT_MARK = "<output>"
 
@@ -74,27 +74,28 @@ def _expand_root(root: Path) -> Path:
 
 
 def library_files(search_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
-    """The .mtlx files to load: explicit folders whole, then the first standard library found."""
+    """The .mtlx files to load: explicit folders whole, then the first standard library found, then the other
+    standard libraries found, which only fill in what the first lacks (``Library.add_document`` keeps the first
+    definition of a name): Blender 4.5's bundled 1.39.2 has no ``fract``, MaterialX 1.39.5's has."""
     files: list[Path] = []
-    standard: Path | None = None
+    standards: list[Path] = []
     explicit = [Path(p) for p in search_paths] + [
         Path(p) for p in os.environ.get("MATERIALX_SEARCH_PATH", "").split(os.pathsep) if p]
     for root in explicit:
         root = _expand_root(root)
         if (root / "stdlib" / "stdlib_defs.mtlx").is_file():
-            standard = standard or root
+            standards.append(root)
             continue
         if root.is_file() and root.suffix == ".mtlx":
             files.append(root)
         elif root.is_dir():
             files += sorted(p for p in root.rglob("*.mtlx") if not _is_codegen(p, root))
-    if standard is None:
-        for root in candidate_roots(()):
-            root = _expand_root(root)
-            if (root / "stdlib" / "stdlib_defs.mtlx").is_file():
-                standard = root
-                break
-    if standard is not None:
+    standards += [r for r in map(_expand_root, candidate_roots(())) if (r / "stdlib" / "stdlib_defs.mtlx").is_file()]
+    seen: set[Path] = set()
+    for standard in standards:
+        if standard.resolve() in seen:
+            continue
+        seen.add(standard.resolve())
         for folder in STANDARD_FOLDERS:
             files += sorted(p for p in (standard / folder).rglob("*.mtlx") if not _is_codegen(p, standard))
     return files

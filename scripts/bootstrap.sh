@@ -2,7 +2,7 @@
 # Create .venv-<blender> with the Python that Blender's bpy module is built for and install its pinned
 # requirements; print the venv's path on stdout (everything else goes to stderr).
 #
-#   bash scripts/bootstrap.sh [--blender 5.3|5.0|4.5]      (or MTLX_BLENDER=4.5; default: 5.0)
+#   bash scripts/bootstrap.sh [--blender 5.3|5.0|4.5]      (or MTLX_BLENDER=4.5; default: 5.3)
 #
 # Each supported Blender has requirements/bpy-<version>.txt: its bpy pin, a "# python: X.Y" line naming the
 # interpreter, and the shared pins of requirements/common.txt. The interpreter is looked for on PATH (pythonX.Y,
@@ -12,8 +12,9 @@
 # commands use .venv/bin/python); a real .venv folder left by an older layout is never touched.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-# 5.0 until the whole suite passes on 5.3 (see README, supported versions); then 5.3.
-default_blender=5.0
+# The current release, on which the whole suite passes (README, supported versions); CI also runs tests/bpy on
+# 5.0 and 4.5 LTS (.ci/run).
+default_blender=5.3
 
 say() { echo "bootstrap: $*" >&2; }
 die() { say "$*"; exit 2; }

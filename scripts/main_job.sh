@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's main job: bootstrap .venv-<blender>, then import a nested sample, render it and export it back.
 #
-#   bash scripts/main_job.sh [--blender 5.3|5.0|4.5] [SAMPLE]      (or MTLX_BLENDER=4.5; default 5.0)
+#   bash scripts/main_job.sh [--blender 5.3|5.0|4.5] [SAMPLE]      (or MTLX_BLENDER=4.5; default 5.3)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 blender_args=()

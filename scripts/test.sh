@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The README's test command: bootstrap .venv-<blender>, lint, then run the suite against that bpy.
 #
-#   bash scripts/test.sh [--blender 5.3|5.0|4.5] [PYTEST ARGS...]      (or MTLX_BLENDER=4.5; default 5.0)
+#   bash scripts/test.sh [--blender 5.3|5.0|4.5] [PYTEST ARGS...]      (or MTLX_BLENDER=4.5; default 5.3)
 #
 # The --blender option must come first; everything after it goes to pytest (default: the whole suite).
 set -euo pipefail

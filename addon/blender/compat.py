@@ -40,11 +40,10 @@ def material_tree(material: Any) -> Any:
 
     4.5: ``bpy.data.materials.new()`` (and the material the USD importer hands to ``on_material_import``) has
     ``node_tree is None`` until ``use_nodes = True``. 5.0 and 5.3: every material has a tree from the start and
-    ``Material.use_nodes`` is deprecated (RNA ``is_deprecated``; to be removed). Bites: imp/builder.py
-    (``mat.use_nodes = True``), blender/usd_hook.py (import_material), tools/render.py, bench/export.py,
-    tests/bpy/test_usd_hook.py::test_copy_node_tree_keeps_every_kind_of_node (``tree.nodes`` on None in 4.5),
-    test_ui.py, test_export_native.py. Sets ``use_nodes`` only when there is no tree, so 5.x never touches the
-    deprecated property.
+    ``Material.use_nodes`` is deprecated (RNA ``is_deprecated``; to be removed). Used by imp/builder.py,
+    blender/usd_hook.py (import_material) and tests/bpy/test_usd_hook.py (``tree.nodes`` on None in 4.5);
+    tools/render.py, bench/export.py, test_ui.py and test_export_native.py test for None themselves. Sets
+    ``use_nodes`` only when there is no tree, so 5.x never touches the deprecated property.
     """
     if material.node_tree is None:
         material.use_nodes = True
@@ -184,22 +183,49 @@ def max_group_nesting() -> int | None:
     5.3.1: a chain of 101 nested groups renders right, at 102 and deeper the groups below level 101 silently
     evaluate as zero (no warning); 5.0.1 and 4.5.18 render 200 levels right. 5.1/5.2 were not measured (the
     limit is assumed from 5.1 on, where the bpy modules move to Python 3.13). Nothing to detect without a render,
-    hence the version. Bites: tests/bpy/test_hostile_import.py::test_deep_nesting_imports_and_renders
-    (CI_DEPTH = 500 renders 0.0101 instead of 0.55 on 5.3). The importer should warn when a document nests
-    deeper than this (the import itself is right; only Blender's evaluation stops).
+    hence the version. The importer (imp/builder.py) warns when its groups nest deeper than this (the import
+    itself is right; only Blender's evaluation stops); tests/bpy/test_hostile_import.py::
+    test_deep_nesting_imports_and_renders checks the warning at 500 levels and the render at exactly 101.
     """
     return 101 if _since(5, 1) else None
 
 
-def cycles_reads_boolean_attributes() -> bool:
-    """Whether Cycles' Attribute node reads a BOOLEAN mesh attribute.
+def osl_texture_origin_at_top() -> bool:
+    """Whether OSL's ``texture(file, s, t)`` in Cycles puts t = 0 at the top row of the image.
 
-    4.5.18 renders 0 for a boolean point attribute that is True (5.0.1 and 5.3.1 render 1). Bites:
+    4.5.18 and 5.0.1: yes (the OpenImageIO convention), so a MaterialX OSL host must set the generator's
+    ``fileTextureVerticalFlip``; 5.3.1: no, t = 0 is the bottom row as in Blender's Image Texture node, and the
+    flip turns the image upside down (measured with bench/fidelity.py's ND_image_color3 case on the 4x4
+    samples/textures/checker.png: native_vs_osl 0.49 with the flip on 5.3, 0.0 without; 1.2e-7 with it on 4.5
+    and 5.0, 0.49 without on 5.0). 5.1/5.2 were not measured (assumed from 5.1, as max_group_nesting). Nothing to
+    detect without a render, hence the version. Bites: bench/fidelity_lib.py ``Reference._context``, hence
+    tests/bpy/test_fidelity.py::test_exact_nodes_agree_on_every_computable_answer on 5.3.
+    """
+    return not _since(5, 1)
+
+
+def cycles_reads_boolean_attributes() -> bool:
+    """Whether Cycles' Attribute node reads a BOOLEAN mesh attribute right.
+
+    4.5.18 does not: an all-True boolean point attribute on the exact-colour recipe's 4-vertex plane renders 1 in
+    15 of the 16 pixels of a 4x4 render and 0 in the corner pixel (3, 0) (FLOAT and INT attributes on the same
+    plane read right everywhere); 5.0.1 and 5.3.1 render 1 everywhere. Bites:
     tests/bpy/test_map_geometry.py::test_geompropvalue_reads_named_attribute[ND_geompropvalue_boolean] on 4.5.
-    Nothing to detect without a render, hence the version; on False the importer can warn for
-    geompropvalue/geompropvalueuniform of type boolean, and the test can xfail.
+    Nothing to detect without a render, hence the version; the importer warns for geompropvalue of type boolean
+    (render_gap).
     """
     return _since(5, 0)
+
+
+def render_gap(bl_idname: str, mtlx_type: str) -> str | None:
+    """What Cycles in this Blender gets wrong for a recipe node of type `bl_idname` giving a MaterialX `mtlx_type`,
+    or None. There is no better recipe on that version for these, so the importer builds the node (it exports
+    back whole) and puts this in the report. Today: 4.5's Attribute node reads boolean attributes wrong in places
+    (cycles_reads_boolean_attributes), for geompropvalue of type boolean."""
+    if bl_idname == "ShaderNodeAttribute" and mtlx_type == "boolean" and not cycles_reads_boolean_attributes():
+        return (f"Cycles in this Blender ({'.'.join(map(str, version()))}) reads boolean attributes wrong in places "
+                "(True renders as 0 at some points); 5.0 and later read them right")
+    return None
 
 
 # -- colour management -----------------------------------------------------------------------------------------
@@ -219,8 +245,8 @@ def working_space() -> str:
 
     5.0+: ``bpy.data.colorspace.working_space`` (Linear Rec.709, Linear Rec.2020 or ACEScg). 4.5 has no
     ``bpy.data.colorspace`` at all (AttributeError) and always works in Linear Rec.709 with its default config.
-    Bites on 4.5: tests/bpy/test_map_texture.py::test_colorspace_table_names_exist_in_blender, and any caller of
-    table/colorspaces.working_space_differs.
+    tests/bpy/test_map_texture.py::test_colorspace_table_names_exist_in_blender reads it through here; any
+    caller of table/colorspaces.working_space_differs should too.
     """
     settings = getattr(bpy.data, "colorspace", None)
     return getattr(settings, "working_space", None) or "Linear Rec.709"
@@ -265,9 +291,8 @@ def bundled_site_packages() -> Path:
     ``PyOpenColorIO`` live: ``bpy.utils.system_resource("PYTHON")/lib/pythonX.Y/site-packages``.
 
     X.Y is the running Python: python3.11 in 4.5 and 5.0, python3.13 in 5.3. In the bpy module that folder is
-    not on ``sys.path`` (a Blender install has it there). Bites on 5.3: tests/bpy/test_usd_hook.py (hard-codes
-    python3.11, so every pxr test skips silently on 5.3; with the right folder all 13 pass) and
-    bench/fidelity_lib.py ``cycles_osl`` (hard-codes python3.11 for oslquery).
+    not on ``sys.path`` (a Blender install has it there). tests/bpy/test_usd_hook.py finds ``pxr`` through
+    this (it used to hard-code python3.11, so every pxr test skipped silently on 5.3).
     """
     python = "python{}.{}".format(*sys.version_info[:2])
     return Path(bpy.utils.system_resource("PYTHON")) / "lib" / python / "site-packages"

@@ -26,7 +26,7 @@ objects Blender passes in.
 
 from __future__ import annotations
 
-import importlib.util
+import atexit
 import json
 import os
 import sys
@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import bpy
+
+from . import compat
 
 MTLX_EXTENSION = "mtlx"
 MATERIALS_SCOPE = "/MaterialX/Materials"  # where usdMtlx puts a document's materials
@@ -269,9 +271,7 @@ def import_material(import_context: Any, bl_material: Any, usd_material: Any) ->
         _say(f"{source.path}: error: no material '{source.material}' (materials: {names}), needed by USD "
              f"material {prim.GetPath()}")
         return False
-    if bl_material.node_tree is None:
-        bl_material.use_nodes = True  # deprecated in 5.0, still how an empty material gets its tree
-    for warning in copy_node_tree(scratch.node_tree, bl_material.node_tree):
+    for warning in copy_node_tree(scratch.node_tree, compat.material_tree(bl_material)):
         _say(warning)
     _copy_id_props(scratch, bl_material)
     del bl_material[SCRATCH_PROP]
@@ -331,22 +331,30 @@ class MaterialXUSDHook(bpy.types.USDHook):
 
 
 def pxr_available() -> bool:
-    """Can ``pxr`` be imported? Without it Blender 5.0.1 aborts on USD import/export while a hook is registered."""
-    try:
-        return importlib.util.find_spec("pxr") is not None
-    except (ImportError, ValueError):
-        return False
+    """Can ``pxr`` be imported? Without it Blender aborts on USD import/export while a hook is registered."""
+    return compat.pxr_importable()
 
 
 def register() -> bool:
-    """Register the hook when it is safe to (see the module docstring); returns whether it was registered."""
+    """Register the hook when it is safe to (see the module docstring); returns whether it was registered.
+
+    Where a hook still registered at interpreter exit hangs the process (4.5's bpy module, after any USD import
+    or export: compat.usd_hook_must_unregister_before_exit), it is also unregistered at exit, so a script that
+    never calls unregister() still ends."""
     if not pxr_available():
         return False
     bpy.utils.register_class(MaterialXUSDHook)
+    if compat.usd_hook_must_unregister_before_exit():
+        atexit.unregister(_unregister_class)  # once, however often register() runs
+        atexit.register(_unregister_class)
     return True
 
 
-def unregister() -> None:
+def _unregister_class() -> None:
     if MaterialXUSDHook.is_registered:
         bpy.utils.unregister_class(MaterialXUSDHook)
+
+
+def unregister() -> None:
+    _unregister_class()
     remove_scratch_materials()

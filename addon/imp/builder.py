@@ -18,6 +18,7 @@ from typing import Any
 
 import bpy
 
+from ..blender import compat
 from ..context import ImportContext, Progress, is_shared_group, is_top_level
 from ..table.recipe import Recipe
 from ..table.types import socket_type
@@ -52,7 +53,10 @@ class TreeBuilder:
         # plan key -> (group, {input name: identifier}, {output name: identifier})
         self._interfaces: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
         self._recipe_groups: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
-        self._missing: set[tuple[str, str]] = set()  # (node type, socket) this Blender lacks, reported once
+        # (node type, socket) this Blender lacks and (nodedef, render gap), each reported once
+        self._missing: set[tuple[str, str]] = set()
+        # group name -> how many levels of groups it holds, itself included (recipe groups and placeholders: 1)
+        self._levels: dict[str, int] = {}
 
     def build(self, progress: Progress) -> BuildResult:
         count = len(self.plan.trees)
@@ -63,7 +67,20 @@ class TreeBuilder:
                 self._build_material(tree_plan)
             else:
                 self._build_group(tree_plan)
+        self._check_nesting()
         return self.result
+
+    def _check_nesting(self) -> None:
+        """Warn when groups nest deeper than this Blender's Cycles evaluates (5.3 stops at 101 levels and reads
+        the deeper ones as 0, silently): the import is complete, only renders of the deepest graphs are wrong."""
+        limit = compat.max_group_nesting()
+        if limit is None or not self._levels:
+            return
+        name, deepest = max(self._levels.items(), key=lambda item: item[1])
+        if deepest > limit:
+            self.ctx.warn(f"node group '{name}' nests {deepest} levels of groups; Cycles in this Blender "
+                          f"({'.'.join(map(str, compat.version()))}) evaluates at most {limit} and renders the "
+                          "deeper levels as 0 (the groups are all built and export back whole)")
 
     # -- trees ------------------------------------------------------------------------------------------------
     def _new_group(self, name: str, inputs: list[SocketPlan], outputs: list[SocketPlan]
@@ -94,20 +111,25 @@ class TreeBuilder:
             self.result.renamed[tp.name] = group.name
         if tp.props.get("mtlx_placeholder"):
             self._fill_placeholder(group, in_ids, out_ids)
+            self._levels[group.name] = 1
             return
         gin = group.nodes.new("NodeGroupInput")
         gout = group.nodes.new("NodeGroupOutput")
         io = {GROUP_INPUT: BuiltNode(gin, outputs={n: s for n, s in self._map_ids(gin.outputs, in_ids).items()}),
               GROUP_OUTPUT: BuiltNode(gout, inputs={n: [s] for n, s in self._map_ids(gout.inputs, out_ids).items()})}
         self._fill(group, tp, io)
+        self._levels[group.name] = 1 + self._inner_levels(io)
+
+    def _inner_levels(self, built: dict[str, BuiltNode]) -> int:
+        """The deepest nesting among the group nodes a tree just got (every child group is built before)."""
+        return max((self._levels.get(b.node.node_tree.name, 1) for b in built.values()
+                    if b.node.bl_idname == "ShaderNodeGroup" and b.node.node_tree is not None), default=0)
 
     def _build_material(self, tp: TreePlan) -> None:
         mat = bpy.data.materials.new(tp.name)
         if mat.name != tp.name:
             self.result.renamed[tp.name] = mat.name
-        if mat.node_tree is None:
-            mat.use_nodes = True
-        tree = mat.node_tree
+        tree = compat.material_tree(mat)
         tree.nodes.clear()
         for key, value in tp.props.items():
             mat[key] = value
@@ -156,6 +178,8 @@ class TreeBuilder:
         else:
             group, in_ids, out_ids = self._interfaces[np_.group]
             built = self._group_node(tree, group, in_ids, out_ids)
+        if np_.recipe is not None and np_.interface is not None:
+            self._report_render_gaps(np_)
         node = built.node
         node.name = np_.name
         if np_.label:
@@ -168,6 +192,17 @@ class TreeBuilder:
         if np_.recipe is not None and np_.recipe.hook:
             hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
+
+    def _report_render_gaps(self, np_: NodePlan) -> None:
+        """Say once per nodedef what this Blender renders wrong for a recipe it has no better one for
+        (compat.render_gap: 4.5 reads boolean attributes as 0); the node is built as everywhere else."""
+        nodedef = np_.props.get("mtlx_nodedef", np_.category)
+        for spec in np_.recipe.nodes:
+            for mtype in dict.fromkeys(np_.interface[1].values()):
+                reason = compat.render_gap(spec.bl_idname, mtype)
+                if reason is not None and (nodedef, reason) not in self._missing:
+                    self._missing.add((nodedef, reason))
+                    self.ctx.warn(f"{np_.name} ({nodedef}): {reason}")
 
     def _native(self, tree, recipe: Recipe, overridden: set[str]) -> BuiltNode:
         """A one-node recipe. Its fixed defaults are written only where no value or link replaces them: every
@@ -246,6 +281,7 @@ class TreeBuilder:
             if name in gout_in:
                 group.links.new(by_identifier(made[key].outputs)[ident], gout_in[name])
         self._recipe_groups[nodedef_name] = (group, in_ids, out_ids)
+        self._levels[group.name] = 1
         return group, in_ids, out_ids
 
     @staticmethod

@@ -6,6 +6,7 @@ edits), so these tests exercise the same relative imports Blender uses.
 
 from __future__ import annotations
 
+import re
 import runpy
 import tempfile
 from pathlib import Path
@@ -65,3 +66,17 @@ def render_output(result, graph_key: str, output: str, size: int = 8):
     from mtlx_bridge.addon.tools.preview import render_group_output
 
     return render_group_output(result.groups[graph_key], output, size=size)
+
+
+_MISSING_INPUT = re.compile(r"^this Blender's (\w+) has no '([^']+)' input")
+
+
+def unexpected_warnings(report) -> list[str]:
+    """The report's warnings except those for an input this Blender's node lacks (the builder leaves it out and
+    says so; 4.5's Glass and Metallic BSDFs have no thin-film inputs), each checked against compat.has_input: a
+    warning about an input the node does have is unexpected too."""
+    bridge()
+    from mtlx_bridge.addon.blender import compat
+
+    return [w for w in report.warnings
+            if not ((m := _MISSING_INPUT.match(w)) and not compat.has_input(m[1], m[2]))]

@@ -2,10 +2,18 @@
 
 Planning is pure Python, so the whole library is checked in seconds; the build step is exercised by the other
 bpy tests. The printed fraction is the figure the issue asks for; the assertion is a ratchet that only moves up.
+
+The ratchet is measured on one library on every Blender: MaterialX 1.39.5's (the ``materialx`` package every
+test venv pins, whose libraries/ the built extension carries and the core prefers; addon/build.py). The work
+tree's default search would take the copy the running Blender bundles (1.39.2 in 4.5, 1.39.3 in 5.0, 1.39.4 in
+5.3), whose nodedef counts differ (753, 759, 775 in these folders against 1.39.5's 779), so the same mapping
+table gave 76.9%, 77.1% and 75.7%: a threshold that meant something different per version. That figure is
+printed too, for information.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import pytest
@@ -14,20 +22,39 @@ from tests.bpy.harness import bridge
 
 pytestmark = pytest.mark.bpy
 FOLDERS = ("stdlib", "pbrlib", "bxdf")
+SHIPPED_MATERIALX = "1.39.5"
+# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders: 627 and 178 mapped
+# since the noise family; 587 and 166 before).
 # Raise these as mapping families land; never lower them.
-MIN_NODEDEF_COVERAGE = 0.77
-MIN_CATEGORY_COVERAGE = 0.83
+MIN_MAPPED_NODEDEFS = 627
+MIN_MAPPED_CATEGORIES = 178
+MIN_NODEDEF_COVERAGE = 0.80
+MIN_CATEGORY_COVERAGE = 0.87
 
 
-def _library_nodedefs():
+def shipped_libraries() -> Path:
+    """The ``libraries`` folder of the installed MaterialX package, checked to be the version the extension
+    ships (found without importing it: the package is only a data source here)."""
+    spec = importlib.util.find_spec("MaterialX")
+    assert spec is not None and spec.origin, "the materialx package (requirements/common.txt) is not installed"
+    root = Path(spec.origin).parent / "libraries"
+    dist = next(Path(spec.origin).parent.parent.glob("materialx-*.dist-info"), None)
+    assert dist is not None and dist.name == f"materialx-{SHIPPED_MATERIALX}.dist-info", dist
+    return root
+
+
+def _library_nodedefs(search_paths=()):
     bridge()
     from mtlx_bridge.mtlx_core.library import load_library
 
-    lib = load_library()
+    lib = load_library(search_paths)
+    # With a root given, only its own nodedefs count (other standard libraries found fill in what it lacks).
+    roots = [Path(p).resolve() for p in search_paths]
     out = []
     for nd in lib.nodedefs.values():
-        source = Path(nd.source_file or "")
-        if nd.outputs() and any(part in FOLDERS for part in source.parts):
+        source = Path(nd.source_file or "").resolve()
+        if nd.outputs() and any(part in FOLDERS for part in source.parts) and (
+                not roots or any(source.is_relative_to(r) for r in roots)):
             out.append(nd)
     return lib, out
 
@@ -42,12 +69,11 @@ def _one_node(nd) -> str:
             "  </nodegraph>\n</materialx>\n")
 
 
-def test_every_library_nodedef_maps_without_placeholder(capsys):
+def _measure(search_paths=()) -> dict:
     from mtlx_bridge.addon.imp.plan import plan_document
     from mtlx_bridge.mtlx_core.read import read_string
 
-    lib, nodedefs = _library_nodedefs()
-    assert len(nodedefs) > 500
+    lib, nodedefs = _library_nodedefs(search_paths)
     missing: dict[str, list[str]] = {}
     mapped: set[str] = set()
     for nd in nodedefs:
@@ -57,14 +83,28 @@ def test_every_library_nodedef_maps_without_placeholder(capsys):
         else:
             mapped.add(nd.node)
     categories = {nd.node for nd in nodedefs}
-    full = categories - set(missing)
-    nd_fraction = 1 - sum(len(v) for v in missing.values()) / len(nodedefs)
-    cat_fraction = len(mapped) / len(categories)
+    placeholders = sorted(n for v in missing.values() for n in v)
+    return {"nodedefs": len(nodedefs), "mapped": len(nodedefs) - len(placeholders), "placeholders": placeholders,
+            "categories": categories, "mapped_categories": mapped, "full": categories - set(missing)}
+
+
+def _line(m: dict) -> str:
+    return (f"{m['mapped'] / m['nodedefs']:.1%} of {m['nodedefs']} nodedefs ({m['mapped']}) without a placeholder; "
+            f"{len(m['mapped_categories'])}/{len(m['categories'])} categories "
+            f"({len(m['mapped_categories']) / len(m['categories']):.1%}) with at least one mapped nodedef, "
+            f"{len(m['full'])} with all of them")
+
+
+def test_every_library_nodedef_maps_without_placeholder(capsys):
+    m = _measure([shipped_libraries()])
+    assert m["nodedefs"] > 500
+    default = _measure()
     with capsys.disabled():
-        print(f"\nmapping coverage: {nd_fraction:.1%} of {len(nodedefs)} nodedefs without a placeholder; "
-              f"{len(mapped)}/{len(categories)} categories ({cat_fraction:.1%}) with at least one mapped nodedef, "
-              f"{len(full)} with all of them")
-        print("  categories with no mapped nodedef: " + ", ".join(sorted(categories - mapped)))
-        print("  nodedefs still placeholders: " + ", ".join(sorted(n for v in missing.values() for n in v)))
-    assert nd_fraction >= MIN_NODEDEF_COVERAGE
-    assert cat_fraction >= MIN_CATEGORY_COVERAGE
+        print(f"\nmapping coverage, MaterialX {SHIPPED_MATERIALX} libraries: {_line(m)}")
+        print(f"  (this test venv's default library search: {_line(default)})")
+        print("  categories with no mapped nodedef: " + ", ".join(sorted(m["categories"] - m["mapped_categories"])))
+        print("  nodedefs still placeholders: " + ", ".join(m["placeholders"]))
+    assert m["mapped"] >= MIN_MAPPED_NODEDEFS
+    assert len(m["mapped_categories"]) >= MIN_MAPPED_CATEGORIES
+    assert m["mapped"] / m["nodedefs"] >= MIN_NODEDEF_COVERAGE
+    assert len(m["mapped_categories"]) / len(m["categories"]) >= MIN_CATEGORY_COVERAGE

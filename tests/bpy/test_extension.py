@@ -95,9 +95,10 @@ def test_every_supported_blender_has_its_python_among_the_wheels():
     assert pythons == set(build_script.PYTHON_VERSIONS)
     running = "{}.{}".format(*sys.version_info[:2])
     assert running in pythons
-    # The default (requirements.txt) is the one the whole suite passes on (5.0 until 5.3 does; README), and every
+    # The default (requirements.txt) is the current release, 5.3, as in scripts/bootstrap.sh (README), and every
     # version shares one lxml pin.
-    assert build_script.pinned_version(ROOT / "requirements.txt", "bpy").startswith("5.0.")
+    assert build_script.pinned_version(ROOT / "requirements.txt", "bpy").startswith("5.3.")
+    assert "\ndefault_blender=5.3\n" in (ROOT / "scripts" / "bootstrap.sh").read_text()
     default_lxml = build_script.pinned_version(ROOT / "requirements.txt")
     assert {build_script.pinned_version(r) for r in REQUIREMENTS} == {default_lxml}
 

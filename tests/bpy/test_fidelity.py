@@ -75,10 +75,12 @@ def test_most_of_the_subset_is_compared_three_ways(run):
 
 
 def test_an_inexact_node_is_reported_not_hidden(run):
+    """An approximate recipe's disagreement with MaterialX's OSL is measured and reported. The subset must keep
+    at least one such node (bench/fidelity.py SUBSET; ND_noise2d_float was it until noise became exact)."""
     report, _ = run
-    noise = report["nodedefs"]["ND_noise2d_float"]
-    assert noise["exact"] is False
-    assert noise["native_vs_osl"] is not None and noise["native_vs_osl"] > TOL
+    inexact = {n: e for n, e in report["nodedefs"].items() if not e["exact"]}
+    assert inexact, "bench/fidelity.py SUBSET has no inexact node left to show the report keeps one"
+    assert any(e["native_vs_osl"] is not None and e["native_vs_osl"] > TOL for e in inexact.values()), inexact
 
 
 def test_nested_samples_agree_three_ways(run):

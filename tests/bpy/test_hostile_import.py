@@ -455,12 +455,21 @@ def test_deep_nesting_reads_and_validates_at_5000_levels():
     assert [i for i in validate_document(doc, load_library()) if i.severity == "error"] == []
 
 
+def _nesting_warnings(report) -> list[str]:
+    return [w for w in report.warnings if "levels of groups" in w]
+
+
 def test_deep_nesting_imports_and_renders(addon, generated_dir, capfd):
-    """CI_DEPTH nested groups through the importer and the operator; the render is the evaluated value."""
+    """CI_DEPTH nested groups through the importer and the operator; the render is the evaluated value.
+
+    Where this Blender's Cycles evaluates fewer levels (compat.max_group_nesting: 101 on 5.3), the import is still
+    whole and says so in a warning, and a document nested exactly that deep renders its evaluated value."""
     import bpy
+    from mtlx_bridge.addon.blender import compat
     from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.addon.tools.preview import render_group_output
 
+    limit = compat.max_group_nesting()
     path = generated_dir / f"deep{CI_DEPTH}.mtlx"
     path.write_text(deep_document(CI_DEPTH))
     reset_blender()
@@ -472,7 +481,23 @@ def test_deep_nesting_imports_and_renders(addon, generated_dir, capfd):
         group = next(n.node_tree for n in group.nodes if n.bl_idname == "ShaderNodeGroup")
     assert group["mtlx_name_path"] == "/".join(f"g{i}" for i in range(CI_DEPTH))
     pixel = render_group_output(result.groups["g0"], "out", size=4).pixel(1, 1)
-    assert pixel[0] == pytest.approx(0.5 + CI_DEPTH * 1e-4, abs=1e-4)
+    if limit is None or limit >= CI_DEPTH:
+        assert _nesting_warnings(report) == []
+        assert pixel[0] == pytest.approx(0.5 + CI_DEPTH * 1e-4, abs=1e-4)
+    else:
+        assert _nesting_warnings(report) == [
+            f"node group 'g0' nests {CI_DEPTH} levels of groups; Cycles in this Blender "
+            f"({'.'.join(map(str, compat.version()))}) evaluates at most {limit} and renders the deeper levels "
+            "as 0 (the groups are all built and export back whole)"]
+        # The limit is Blender's and measured: were this right, compat.max_group_nesting would be stale.
+        assert pixel[0] != pytest.approx(0.5 + CI_DEPTH * 1e-4, abs=1e-4)
+        at_limit = generated_dir / f"deep{limit}.mtlx"
+        at_limit.write_text(deep_document(limit))
+        reset_blender()
+        report, result = import_materialx(str(at_limit))
+        assert result is not None and _nesting_warnings(report) == []
+        pixel = render_group_output(result.groups["g0"], "out", size=4).pixel(1, 1)
+        assert pixel[0] == pytest.approx(0.5 + limit * 1e-4, abs=1e-4)
     reset_blender()
     assert bpy.ops.import_scene.materialx(filepath=str(path)) == {"FINISHED"}
     assert len([g for g in bpy.data.node_groups if g.name.startswith("g0")]) == CI_DEPTH

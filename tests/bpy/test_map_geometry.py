@@ -315,21 +315,27 @@ def _attr_value(name: str) -> tuple:
 
 @pytest.mark.parametrize("nodedef", _nodedefs("geompropvalue"))
 def test_geompropvalue_reads_named_attribute(nodedef):
+    from mtlx_bridge.addon.blender import compat
+
     out_type = library().nodedefs[nodedef].outputs()[0].type
     name = _GEOMPROP_FOR[out_type]
     default = random_value(out_type, rng_for(nodedef), 0.1, 0.9)
     doc = graph_doc([node_xml("geompropvalue", "n", out_type, {"geomprop": ("string", name),
                                                                "default": (out_type, default)}, nodedef)], out_type)
-    _report, result = imported(doc)
+    report, result = imported(doc)
     node = result.groups["G"].nodes["n"]
     assert node.bl_idname == "ShaderNodeAttribute" and node.attribute_name == name
-    r = render(result, setup=_paint)
-    for px in PIXELS:
-        assert_close(r.pixel(*px)[:3], _attr_value(name), what=px)
+    gap = compat.render_gap("ShaderNodeAttribute", out_type)
+    assert [w for w in report.warnings if "boolean attributes" in w] == ([f"n ({nodedef}): {gap}"] if gap else [])
     # A missing attribute: MaterialX gives `default` (as the evaluator does), Blender 0 (the recipe's note).
     assert evaluate(doc, at=(0.5, 0.5)) is not None
     r = render(result)
     assert_close(r.pixel(0, 0)[:3], (0.0, 0.0, 0.0))
+    if gap:
+        pytest.skip(f"this Blender lacks a right boolean attribute read in Cycles ({gap}); the report says so")
+    r = render(result, setup=_paint)
+    for px in PIXELS:
+        assert_close(r.pixel(*px)[:3], _attr_value(name), what=px)
 
 
 @pytest.mark.parametrize("out_type", ["float", "vector3", "integer"])

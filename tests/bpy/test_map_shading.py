@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.bpy.harness import clear_data, import_text, reset_blender
+from tests.bpy.harness import clear_data, import_text, reset_blender, unexpected_warnings
 from tests.conftest import CORPUS, SAMPLES, nodedef_values
 
 pytestmark = pytest.mark.bpy
@@ -410,7 +410,7 @@ def test_scattering_volume_renders():
             '<input name="edf" type="EDF" nodename="e" /></volume><volumematerial name="M" type="material">'
             '<input name="volumeshader" type="volumeshader" nodename="vol" /></volumematerial></materialx>')
     report, result = _import(text)
-    assert not report.unsupported and not report.warnings
+    assert not report.unsupported and not unexpected_warnings(report)
     _, px = _render(result.materials["material:M"], "SPHERE", size=24, samples=8)
     assert np.isfinite(px).all() and px.max() > 0.01
 
@@ -457,6 +457,25 @@ def test_lights_are_unsupported_in_materials():
     assert [u["category"] for u in report.unsupported] == ["point_light"]
 
 
+def test_thin_film_is_left_out_with_a_warning_where_this_blender_lacks_it():
+    """5.0+: dielectric_bsdf's thin film reaches the Glass BSDF. 4.5's Glass BSDF has no thin-film inputs: the rest
+    of the recipe is built, the value stays on the group for export, and the report names each input left out."""
+    from mtlx_bridge.addon.blender import compat
+
+    inputs = {"scatter_mode": ("string", "RT"), "thinfilm_thickness": ("float", "500"),
+              "thinfilm_ior": ("float", "1.4")}
+    report, result = _import(_closure_doc("dielectric_bsdf", inputs))
+    node = result.materials["material:M"].node_tree.nodes["c"]
+    assert node.inputs["thinfilm_thickness"].default_value == pytest.approx(500.0)
+    glass = [n for n in node.node_tree.nodes if n.bl_idname == "ShaderNodeBsdfGlass"]
+    assert glass, [n.bl_idname for n in node.node_tree.nodes]
+    lacking = [s for s in ("Thin Film Thickness", "Thin Film IOR") if not compat.has_input("ShaderNodeBsdfGlass", s)]
+    assert report.warnings == [f"this Blender's ShaderNodeBsdfGlass has no '{s}' input: that part of the MaterialX "
+                               "node is left out (the rest of the recipe is built)" for s in lacking]
+    if not lacking:
+        assert all(g.inputs["Thin Film Thickness"].is_linked for g in glass)
+
+
 @pytest.mark.parametrize("mode", ["R", "T", "RT"])
 def test_dielectric_scatter_mode_variant(mode):
     inputs = {"roughness": ("vector2", "0.2, 0.1"), "ior": ("float", "1.7"), "tint": ("color3", "0.9, 0.8, 0.7")}
@@ -478,7 +497,7 @@ def test_dielectric_scatter_mode_variant(mode):
 # -- closures render ----------------------------------------------------------------------------------------------
 def _plane_pixel(text: str):
     report, result = _import(text)
-    assert not report.unsupported and not report.warnings, (report.unsupported, report.warnings)
+    assert not report.unsupported and not unexpected_warnings(report), (report.unsupported, report.warnings)
     rendered, _ = _render(result.materials["material:M"])
     return rendered.pixel(1, 1)[:3]
 
@@ -550,7 +569,7 @@ CLOSURES = [
 @pytest.mark.parametrize(("category", "inputs"), CLOSURES, ids=[f"{c}-{i}" for i, (c, _) in enumerate(CLOSURES)])
 def test_closure_renders_lit(category, inputs):
     report, result = _import(_closure_doc(category, inputs))
-    assert not report.unsupported and not report.warnings
+    assert not report.unsupported and not unexpected_warnings(report)
     _, px = _render(result.materials["material:M"], "SPHERE", size=24, samples=8)
     assert np.isfinite(px).all()
     assert px.max() > 0.01, f"{category} rendered black"

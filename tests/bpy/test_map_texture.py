@@ -239,20 +239,23 @@ def test_image_colorspaces_match_materialx_conversions(colorspace, blender, conv
 
 
 def test_colorspace_table_names_exist_in_blender():
-    import bpy
+    from mtlx_bridge.addon.blender import compat
     from mtlx_bridge.addon.table import colorspaces as cs
 
-    available = [e.identifier for e in
-                 bpy.types.ColorManagedInputColorspaceSettings.bl_rna.properties["name"].enum_items]
+    available = list(compat.colorspace_names())
     assert set(cs.MATERIALX_TO_BLENDER.values()) <= set(available)
-    assert set(cs.WORKING_SPACES.values()) <= {e.identifier for e in
-                                               bpy.data.colorspace.bl_rna.properties["working_space"].enum_items}
+    # 5.0+ offers a choice of working space (bpy.data.colorspace), every one the table maps to; 4.5 has no
+    # choice and works in Linear Rec.709.
+    if len(compat.working_spaces()) > 1:
+        assert set(cs.WORKING_SPACES.values()) <= set(compat.working_spaces())
+    else:
+        assert compat.working_spaces() == ("Linear Rec.709",)
     assert cs.blender_colorspace("SRGB_Texture") == "sRGB"
     assert cs.blender_colorspace("Linear Rec.2020", available) == "Linear Rec.2020"  # Blender's own spelling
     assert all(cs.blender_colorspace(n, available) is None for n in cs.UNAVAILABLE)
     assert cs.image_colorspace("vector3", "srgb_texture") == ("Non-Color", "vector3 image: raw data, no colour "
                                                                            "conversion")
-    assert not cs.working_space_differs(None, bpy.data.colorspace.working_space)
+    assert not cs.working_space_differs(None, compat.working_space())
     assert cs.working_space_differs("acescg", "Linear Rec.709")
 
 
@@ -311,13 +314,16 @@ def test_same_file_same_colorspace_is_one_datablock():
 
 
 # -- missing files and UDIM tiles ----------------------------------------------------------------------------------
-def test_missing_file_is_a_warning_and_a_path(tmp_path):
+def test_missing_file_is_a_warning_and_renders_the_default(tmp_path):
+    """MaterialX gives a missing image's `default` (here the nodedef's, black): a one-pixel generated image of it,
+    which records where the file was looked for (tests/bpy/test_import_images_defaults.py renders it)."""
     doc = _image_doc("color3", "nowhere/missing.png")
     report, result = import_text(doc, folder=str(tmp_path))
     assert result is not None and not report.errors
-    assert any("not found" in w for w in report.warnings)
+    assert any("'nowhere/missing.png' not found" in w and "`default`" in w for w in report.warnings)
     image = result.groups["G"].nodes["n"].image
-    assert image.filepath == str(tmp_path / "nowhere" / "missing.png") and not image.has_data
+    assert image.source == "GENERATED" and tuple(image.generated_color) == (0.0, 0.0, 0.0, 1.0)
+    assert image["mtlx_missing"] == str(tmp_path / "nowhere" / "missing.png")
 
 
 def test_udim_tiles_load_and_sample_by_tile():
@@ -386,15 +392,6 @@ def test_ramp_clamps_outside_unit_range():
     for x, y in ((0, 0), (3, 3), (2, 1)):
         expected = evaluate(doc, at=measured_uvs()[(x, y)])
         assert_close(r.pixel(x, y)[:3], shown("float", expected), what=(x, y))
-
-
-# -- noises: unsupported ---------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("category", ["noise2d", "noise3d", "fractal3d", "cellnoise2d", "cellnoise3d",
-                                      "worleynoise2d", "worleynoise3d"])
-def test_noises_are_placeholders(category):
-    report, result = imported(graph_doc([node_xml(category, "n", "float", {})], "float"))
-    assert [u["category"] for u in report.unsupported] == [category]
-    assert result.groups["G"].nodes["n"].label == f"UNSUPPORTED {category}"
 
 
 # -- image wrappers through their library graphs, against the probe ------------------------------------------------
@@ -596,14 +593,6 @@ def test_patterns_expand_and_match_evaluator(nodedef):
                 assert_close(r.pixel(x, y)[:3], shown(out_type, expected), what=(x, y))
                 compared += 1
     assert compared >= 8
-
-
-@pytest.mark.parametrize("category", ["randomcolor", "unifiednoise2d", "unifiednoise3d"])
-def test_graphs_built_on_noise_keep_placeholders_inside(category):
-    nd = library().nodedefs_for(category)[0]
-    report, _ = imported(graph_doc([node_xml(category, "n", nd.outputs()[0].type, {}, nd.name)],
-                                   nd.outputs()[0].type))
-    assert {"cellnoise2d", "cellnoise3d", "noise2d", "noise3d"} & set(unsupported_inside(report))
 
 
 # -- the corpus: files with images, partly missing on purpose ----------------------------------------------------------

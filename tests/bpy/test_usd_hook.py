@@ -25,15 +25,13 @@ NESTED_MTLX = ROOT / "samples" / "nested_material.mtlx"
 def hook():
     """The hook module, registered for the tests of this module only (a registered hook with no pxr aborts
     Blender on USD import/export, so it must not outlive these tests)."""
-    import bpy
+    bridge()
+    from mtlx_bridge.addon.blender import compat, usd_hook
 
-    python = "python{}.{}".format(*sys.version_info[:2])  # Blender's own Python: 3.11 in 4.5/5.0, 3.13 in 5.3
-    site = f"{bpy.utils.system_resource('PYTHON')}/lib/{python}/site-packages"
+    site = str(compat.bundled_site_packages())  # Blender's own Python: 3.11 in 4.5/5.0, 3.13 in 5.3
     if site not in sys.path:
         sys.path.append(site)  # appended: the venv's own MaterialX package keeps precedence
     pytest.importorskip("pxr.Usd")
-    bridge()
-    from mtlx_bridge.addon.blender import usd_hook
 
     assert usd_hook.register() is True
     yield usd_hook
@@ -96,10 +94,10 @@ def test_copy_node_tree_keeps_every_kind_of_node(hook):
     """The copy is generic (RNA properties, sockets by identifier, custom properties, frames, links): native
     nodes with enums, images with their image user, value nodes' output defaults all survive it."""
     import bpy
+    from mtlx_bridge.addon.blender import compat
 
     reset_blender()
-    src = bpy.data.materials.new("src")  # 5.0 gives a new material its node tree
-    tree = src.node_tree
+    tree = compat.material_tree(bpy.data.materials.new("src"))  # 4.5's new material has no tree yet
     tree.nodes.clear()
     frame = tree.nodes.new("NodeFrame")
     frame.label = "kept"
@@ -126,7 +124,7 @@ def test_copy_node_tree_keeps_every_kind_of_node(hook):
     tree.links.new(next(s for s in mix.outputs if s.identifier == "Result_Color"), emission.inputs["Color"])
     tree.links.new(emission.outputs[0], out.inputs["Surface"])
     dst = bpy.data.materials.new("dst")
-    assert hook.copy_node_tree(tree, dst.node_tree) == []
+    assert hook.copy_node_tree(tree, compat.material_tree(dst)) == []
     copy = dst.node_tree
     assert _signature(copy) == _signature(tree)
     assert (copy.nodes[math.name].operation, copy.nodes[math.name].use_clamp) == ("POWER", True)
@@ -317,3 +315,24 @@ def test_register_is_refused_without_pxr_instead_of_aborting_blender():
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "survived" in proc.stdout
+
+
+def test_a_script_that_never_unregisters_the_hook_still_exits(hook):
+    """4.5's bpy module hangs at exit after a USD import while a hook is registered
+    (compat.usd_hook_must_unregister_before_exit); register() then unregisters at exit, so the script ends."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT)!r})
+        from tests.bpy.harness import bridge
+        bridge()
+        import bpy
+        from mtlx_bridge.addon.blender import compat, usd_hook
+        sys.path.append(str(compat.bundled_site_packages()))
+        assert usd_hook.register() is True
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        assert bpy.ops.wm.usd_import(filepath={str(USD_DATA / "nested_material.usda")!r}) == {{"FINISHED"}}
+        print("groups:", len(bpy.data.node_groups))
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "groups:" in proc.stdout and "groups: 0" not in proc.stdout
