@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from typing import Any
 
 import bpy
 
@@ -30,15 +29,15 @@ from .sockets import by_identifier, set_socket_value
 
 @dataclass
 class BuiltNode:
-    node: Any
-    inputs: dict[str, list[Any]] = field(default_factory=dict)  # MaterialX input -> Blender sockets
-    outputs: dict[str, Any] = field(default_factory=dict)  # MaterialX output -> Blender socket
+    node: bpy.types.Node
+    inputs: dict[str, list[bpy.types.NodeSocket]] = field(default_factory=dict)  # MaterialX input -> Blender sockets
+    outputs: dict[str, bpy.types.NodeSocket] = field(default_factory=dict)  # MaterialX output -> Blender socket
 
 
 @dataclass
 class BuildResult:
-    groups: dict[str, Any] = field(default_factory=dict)  # plan key -> node group
-    materials: dict[str, Any] = field(default_factory=dict)  # plan key -> material
+    groups: dict[str, bpy.types.ShaderNodeTree] = field(default_factory=dict)  # plan key -> node group
+    materials: dict[str, bpy.types.Material] = field(default_factory=dict)  # plan key -> material
     node_count: int = 0
     warnings: list[str] = field(default_factory=list)
     # planned name -> the name Blender gave, for materials and non-shared groups whose name the file already held
@@ -51,8 +50,8 @@ class TreeBuilder:
         self.ctx = ctx
         self.result = BuildResult(warnings=ctx.warnings)
         # plan key -> (group, {input name: identifier}, {output name: identifier})
-        self._interfaces: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
-        self._recipe_groups: dict[str, tuple[Any, dict[str, str], dict[str, str]]] = {}
+        self._interfaces: dict[str, tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]] = {}
+        self._recipe_groups: dict[str, tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]] = {}
         # (node type, socket) this Blender lacks and (nodedef, render gap), each reported once
         self._missing: set[tuple[str, str]] = set()
         # group name -> how many levels of groups it holds, itself included (recipe groups and placeholders: 1)
@@ -84,7 +83,7 @@ class TreeBuilder:
 
     # -- trees ------------------------------------------------------------------------------------------------
     def _new_group(self, name: str, inputs: list[SocketPlan], outputs: list[SocketPlan]
-                   ) -> tuple[Any, dict[str, str], dict[str, str]]:
+                   ) -> tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]:
         group = bpy.data.node_groups.new(name, "ShaderNodeTree")
         in_ids: dict[str, str] = {}
         out_ids: dict[str, str] = {}
@@ -137,7 +136,7 @@ class TreeBuilder:
         self._fill(tree, tp, {}, owner=mat)
 
     @staticmethod
-    def _map_ids(sockets, ids: dict[str, str]) -> dict[str, Any]:
+    def _map_ids(sockets, ids: dict[str, str]) -> dict[str, bpy.types.NodeSocket]:
         by_id = by_identifier(sockets)
         return {name: by_id[ident] for name, ident in ids.items() if ident in by_id}
 
@@ -221,7 +220,8 @@ class TreeBuilder:
         return BuiltNode(node, inputs=inputs,
                          outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()})
 
-    def _present(self, node, sockets: dict[str, Any], wanted: list[str]) -> dict[str, Any]:
+    def _present(self, node: bpy.types.Node, sockets: dict[str, bpy.types.NodeSocket], wanted: list[str]
+                 ) -> dict[str, bpy.types.NodeSocket]:
         """The node's input sockets by identifier; a socket the recipe wants that this Blender's node lacks (4.5's
         Glass and Metallic BSDFs have no thin-film inputs) is left out of the recipe, said once per node type."""
         for ident in dict.fromkeys(w for w in wanted if w not in sockets):
@@ -238,7 +238,7 @@ class TreeBuilder:
         ins = self._map_ids(node.inputs, in_ids)
         return BuiltNode(node, inputs={n: [s] for n, s in ins.items()}, outputs=self._map_ids(node.outputs, out_ids))
 
-    def _recipe_group(self, np_: NodePlan) -> tuple[Any, dict[str, str], dict[str, str]]:
+    def _recipe_group(self, np_: NodePlan) -> tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]:
         """A multi-node recipe becomes a shared group named after its nodedef."""
         recipe = np_.recipe
         nodedef_name = np_.props.get("mtlx_nodedef", np_.category)
@@ -253,7 +253,7 @@ class TreeBuilder:
         group["mtlx_recipe"] = 1
         gin = group.nodes.new("NodeGroupInput")
         gout = group.nodes.new("NodeGroupOutput")
-        made: dict[str, Any] = {}
+        made: dict[str, bpy.types.Node] = {}
         for spec in recipe.nodes:
             node = group.nodes.new(spec.bl_idname)
             node.name = spec.key

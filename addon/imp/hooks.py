@@ -24,7 +24,6 @@ import json
 import os
 import re
 from collections.abc import Callable, Iterable
-from typing import Any
 
 import bpy
 
@@ -36,6 +35,7 @@ from ..table.families.geometry import BLENDER_SPACE, SPACE_HOOK
 from ..table.families.math_more import TRANSFORM_HOOK
 from ..table.families.shading import HOOK as SHADING_HOOK
 from ..table.images import EXTENSIONS, INTERPOLATIONS
+from .plan import NodePlan
 from .sockets import set_socket_value
 
 
@@ -59,7 +59,7 @@ def _where(plan_node, node=None) -> str:
     return plan_node.props.get("mtlx_name_path") or plan_node.name
 
 
-def _variant(node, key: str, edit: Callable[[Any], None]):
+def _variant(node: bpy.types.ShaderNodeGroup, key: str, edit: Callable[[bpy.types.ShaderNodeTree], None]):
     """The group node's tree for this instance: ``node.node_tree`` itself when ``key`` is empty, else the copy
     made for ``key`` (made once per shared group and key, by ``edit`` on a fresh copy)."""
     shared = node.node_tree
@@ -78,7 +78,7 @@ def _variant(node, key: str, edit: Callable[[Any], None]):
     return variant
 
 
-def _check_index(node, plan_node, ctx: ImportContext, what: str) -> None:
+def _check_index(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext, what: str) -> None:
     """MaterialX numbers UV sets and colour sets; Blender names them, and its nameless default is the active
     render one, which is MaterialX's index 0 on meshes whose first set is the render one."""
     entry = plan_node.values.get("index")
@@ -89,11 +89,11 @@ def _check_index(node, plan_node, ctx: ImportContext, what: str) -> None:
 
 
 # -- geometric nodes --------------------------------------------------------------------------------------------
-def _uvmap(node, plan_node, ctx: ImportContext) -> None:
+def _uvmap(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     _check_index(node, plan_node, ctx, "colour set" if plan_node.category == "geomcolor" else "UV set")
 
 
-def _space(node, plan_node, ctx: ImportContext) -> None:
+def _space(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     """position/normal/tangent/bitangent/viewdirection: the recipe group transforms world space into the
     nodedef's default space; an instance asking for another space gets the variant converting to that one."""
     if plan_node.category in ("tangent", "bitangent"):
@@ -110,7 +110,7 @@ def _space(node, plan_node, ctx: ImportContext) -> None:
         _variant(node, target.lower(), lambda tree: setattr(tree.nodes["xf"], "convert_to", target))
 
 
-def _geomprop(node, plan_node, ctx: ImportContext) -> None:
+def _geomprop(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     name = _string(plan_node, "geomprop")
     if not name:
         ctx.warn(f"{_where(plan_node, node)}: geompropvalue without a geomprop name reads nothing (0)")
@@ -122,7 +122,7 @@ _TILE_TOKENS = ("<UDIM>", "<UVTILE>")
 _TILE_PATTERNS = {"<UDIM>": r"\d{4}", "<UVTILE>": r"u\d+_v\d+"}
 
 
-def _image(node, plan_node, ctx: ImportContext) -> None:
+def _image(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     """Load the file, then colour space, extension and interpolation. A file that isn't there (or no file)
     renders the node's ``default`` value, as MaterialX does (``default_image``); the document's file name stays
     in the node's record, so export writes the ``<image>`` as it was read."""
@@ -202,7 +202,8 @@ def _load_image(value: str, record: dict, out_type: str, where: str, ctx: Import
     return image, path
 
 
-def default_image(node, plan_node, out_type: str, file: str, looked: str, where: str, ctx: ImportContext):
+def default_image(node: bpy.types.Node, plan_node: NodePlan, out_type: str, file: str, looked: str, where: str,
+                  ctx: ImportContext) -> bpy.types.Image:
     """What a missing image renders: MaterialX gives the node's ``default`` input, so the texture node gets a
     one-pixel image of that value (generated, float, non-colour data: Cycles reads it back exactly, and a
     generated image needs no file to survive a save). One image per missing path and value."""
@@ -234,7 +235,7 @@ def default_image(node, plan_node, out_type: str, file: str, looked: str, where:
     return image
 
 
-def _default_value(node, plan_node, where: str, ctx: ImportContext):
+def _default_value(node: bpy.types.Node, plan_node: NodePlan, where: str, ctx: ImportContext):
     """The image node's ``default``: its own value, else (inside a definition's per-instance group, where it is
     the definition's interface input) the instance's value, else the nodedef's default."""
     entry = plan_node.values.get("default")
@@ -350,7 +351,7 @@ def _available_colorspaces(ctx: ImportContext) -> list[str]:
 # Shaders have no frame input in Blender 5.0 (no Scene Time shader node), so the recipe's Value node is driven by
 # the scene: drivers re-evaluate on every frame change and in renders, and these simple expressions need no
 # Python (they work with auto-run scripts disabled).
-def _drive(node: Any, expression: str, scene_props: Iterable[str] = ()) -> None:
+def _drive(node: bpy.types.Node, expression: str, scene_props: Iterable[str] = ()) -> None:
     path = f'nodes["{_rna_escape(node.name)}"].outputs[0].default_value'
     tree = node.id_data
     tree.driver_remove(path)
@@ -369,16 +370,16 @@ def _rna_escape(name: str) -> str:
     return name.replace("\\", "\\\\").replace('"', '\\"')
 
 
-def _frame_driver(node: Any, plan_node: Any, ctx: ImportContext) -> None:
+def _frame_driver(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     _drive(node, "frame")
 
 
-def _time_driver(node: Any, plan_node: Any, ctx: ImportContext) -> None:
+def _time_driver(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     _drive(node, "frame * fps_base / fps", ("render.fps", "render.fps_base"))
 
 
 # -- shading: scatter_mode variants ------------------------------------------------------------------------------
-def _shading(node: Any, plan_node: Any, ctx: ImportContext) -> None:
+def _shading(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportContext) -> None:
     """Per instance: wire a scatter_mode variant of the shared group; swapping the group rebuilds the node's
     sockets, so its values and the nodedef defaults are written again."""
     mode = _string(plan_node, "scatter_mode", "R")
@@ -387,7 +388,7 @@ def _shading(node: Any, plan_node: Any, ctx: ImportContext) -> None:
     if mode not in ("T", "RT") or getattr(node, "node_tree", None) is None:
         return  # the shared group's interface already holds the nodedef defaults (plan.interface_defaults)
 
-    def rewire(variant: Any) -> None:
+    def rewire(variant: bpy.types.ShaderNodeTree) -> None:
         weight, branch = variant.nodes.get("weight"), variant.nodes.get(mode)
         if weight is not None and branch is not None:
             target = next(s for s in weight.inputs if s.identifier == "Shader_001")
@@ -407,7 +408,7 @@ def _shading(node: Any, plan_node: Any, ctx: ImportContext) -> None:
 _TRANSFORM_SPACES = {"model": "OBJECT", "object": "OBJECT", "world": "WORLD"}
 
 
-def _transform_spaces(node: Any, plan_node: Any, ctx: ImportContext) -> None:
+def _transform_spaces(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportContext) -> None:
     """fromspace/tospace are strings, known per instance only. Like MaterialX's code generators, a pair that
     isn't object<->world (the same space, an empty or unknown name) leaves the vector as it is."""
     spaces = []
@@ -421,7 +422,7 @@ def _transform_spaces(node: Any, plan_node: Any, ctx: ImportContext) -> None:
         node.convert_from, node.convert_to = spaces
 
 
-Hook = Callable[[Any, Any, ImportContext], None]
+Hook = Callable[[bpy.types.Node, NodePlan, ImportContext], None]
 # The one list of build hooks, by the names recipes give them (Recipe.hook).
 HOOKS: dict[str, Hook] = {
     "uvmap": _uvmap,
@@ -435,7 +436,7 @@ HOOKS: dict[str, Hook] = {
 }
 
 
-def run(name: str, node: Any, plan_node: Any, ctx: ImportContext) -> None:
+def run(name: str, node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     fn = HOOKS.get(name)
     if fn is None:
         raise KeyError(f"unknown build hook '{name}'")
