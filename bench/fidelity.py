@@ -74,7 +74,7 @@ SUBSET = (
     "ND_add_color3", "ND_multiply_vector3FA", "ND_mix_color3", "ND_sin_float", "ND_clamp_vector2",
     "ND_ifgreater_float", "ND_place2d_vector2", "ND_ramplr_color3", "ND_ramp4_vector3", "ND_texcoord_vector2",
     "ND_position_vector3", "ND_checkerboard_color3", "ND_hsvtorgb_color3", "ND_luminance_color3",
-    "ND_separate3_color3", "ND_smoothstep_float", "ND_image_color3", "ND_noise2d_float", "ND_cellnoise2d_float",
+    "ND_separate3_color3", "ND_smoothstep_float", "ND_image_color3", "ND_noise2d_float", "ND_noise2d_vector3",
     "ND_dotproduct_vector3", "ND_srgb_texture_to_lin_rec709_color3",
 )
 SUBSET_SAMPLES = ("nested_seed.mtlx", "nested_three_level.mtlx", "nested_material.mtlx")

@@ -76,7 +76,8 @@ def test_most_of_the_subset_is_compared_three_ways(run):
 
 def test_an_inexact_node_is_reported_not_hidden(run):
     """An approximate recipe's disagreement with MaterialX's OSL is measured and reported. The subset must keep
-    at least one such node (bench/fidelity.py SUBSET; ND_noise2d_float was it until noise became exact)."""
+    at least one such node (bench/fidelity.py SUBSET: ND_noise2d_vector3, whose 2nd and 3rd channels are
+    Blender's; cell noise is no use here, its one cell in the measured UV window happens to agree)."""
     report, _ = run
     inexact = {n: e for n, e in report["nodedefs"].items() if not e["exact"]}
     assert inexact, "bench/fidelity.py SUBSET has no inexact node left to show the report keeps one"
