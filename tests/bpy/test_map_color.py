@@ -61,7 +61,8 @@ def _swept() -> list:
     for category in CATEGORIES:
         for nd in lib.nodedefs_for(category):
             types = [o.type for o in nd.outputs()]
-            if types and all(t in SHOWN for t in types):
+            # Matrix inputs have no Blender socket (those nodedefs are placeholders, not this family's sweep).
+            if types and all(t in SHOWN for t in types) and not any(i.type.startswith("matrix") for i in nd.inputs()):
                 why = THROUGH_APPROXIMATE.get(nd.name)
                 names.append(nd.name if why is None else
                              pytest.param(nd.name, marks=pytest.mark.xfail(strict=True, reason=why)))
