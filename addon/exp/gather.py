@@ -44,6 +44,35 @@ def _custom(id_or_node) -> Record:
     return out
 
 
+_LUT_STEPS = 256  # Cycles samples ramps and curves at i / 256, i = 0..256 (table/reverse_graph.TABLE_SIZE entries)
+_CURVES = {"ShaderNodeRGBCurve": 4, "ShaderNodeVectorCurve": 3, "ShaderNodeFloatCurve": 1}
+
+
+def _lut(node) -> dict | None:
+    """The table Cycles renders a Color Ramp or a curves node with (it never evaluates them directly): 257
+    samples, so the export can be the same table lookup, exact in every interpolation mode."""
+    if node.bl_idname == "ShaderNodeValToRGB":
+        ramp = node.color_ramp
+        return {"interpolate": ramp.interpolation != "CONSTANT",
+                "samples": [tuple(ramp.evaluate(i / _LUT_STEPS)) for i in range(_LUT_STEPS + 1)]}
+    count = _CURVES.get(node.bl_idname)
+    if count is None:
+        return None
+    mapping = node.mapping
+    mapping.initialize()
+    curves = list(mapping.curves)[:count]
+    lo = min(c.points[0].location[0] for c in curves)
+    hi = max(c.points[-1].location[0] for c in curves)
+    samples = []
+    for i in range(_LUT_STEPS + 1):
+        t = lo + i / _LUT_STEPS * (hi - lo)
+        if count == 4:  # RGB Curves: the combined curve first, then each channel's
+            samples.append(tuple(mapping.evaluate(curves[c], mapping.evaluate(curves[3], t)) for c in range(3)))
+        else:
+            samples.append(tuple(mapping.evaluate(c, t) for c in curves))
+    return {"samples": samples, "min_x": lo, "max_x": hi, "extrapolate": mapping.extend == "EXTRAPOLATED"}
+
+
 def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: Iterable[str]) -> GNode:
     g = GNode(node.name, node.bl_idname, node.label, (float(node.location[0]), float(node.location[1])))
     for prop in props:
@@ -70,6 +99,7 @@ def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: It
             g.outputs.append(out)
     if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
         g.group = node.node_tree.name
+    g.lut = _lut(node)
     if node.bl_idname == "ShaderNodeTexImage" and node.image is not None:
         img = node.image
         import bpy

@@ -41,6 +41,8 @@ class GNode:
     outputs: list[GSocket] = field(default_factory=list)
     group: str | None = None  # name of the gathered tree a group node instances
     image: dict[str, str] | None = None  # filepath, abspath, colorspace and source of an Image Texture's image
+    # The table Cycles bakes from a Color Ramp or a curves node (gather._lut): table/reverse_color.py reads it.
+    lut: dict | None = None
 
     def input(self, identifier: str) -> GSocket | None:
         return next((s for s in self.inputs if s.identifier == identifier), None)

@@ -4,7 +4,8 @@ Every one-node recipe of the table is indexed by its Blender node type and RNA p
 matches the recipes whose properties it has, whose fixed socket values it has, and that leave none of its
 linked sockets out; the nodedef whose port types best fit its sockets wins. Nodes the table can't read back
 (reverse_nodes.SPECIAL; below: the Principled BSDF, Material Output, Math comparisons, rounding, logarithms and
-clamps, Vector Math Scale and Multiply Add, Mapping and Vector Rotate) have their own expansions into
+clamps, Vector Math Scale and Multiply Add, Mapping and Vector Rotate; reverse_math.py: the other Math and Vector
+Math operations) have their own expansions into
 standard-library nodes.
 
 ``expansion`` gives all the nodes a native node is, which the export passes (exp/passes.py, for export and
@@ -26,9 +27,11 @@ from ...mtlx_core.library import Library
 from ...mtlx_core.model import Input, Node, NodeDef
 from ...mtlx_core.values import CLOSURE_TYPES, Value, format_value, parse_value, values_equal
 from ..exp.records import GNode, GSocket, Record, SocketValue
+from . import reverse_color, reverse_textures
 from . import surfaces as sf
 from .recipe import Recipe, port_types
 from .reverse_index import candidates, selecting_props  # noqa: F401  (selecting_props: exp/ imports it here)
+from .reverse_math import MATH_OPS, VECTOR_OPS, math_node, vector_math_node
 from .reverse_nodes import (
     NO_EQUIVALENT,
     SPECIAL,
@@ -44,6 +47,8 @@ from .reverse_nodes import (
 )
 from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
+# The native nodes whose mappings are whole graphs (reverse_color.py, reverse_textures.py), beside SPECIAL.
+_GRAPHS = {**reverse_color.SPECIAL, **reverse_textures.SPECIAL}
 # Categories that compute the same as a plainer one on the same Blender node: the plainer wins a tie.
 _ROUNDABOUT = frozenset({"inside", "invert", "not", "or", "and", "blur", "dot", "convert", "constant", "plus"})
 
@@ -116,6 +121,8 @@ def _math(node: GNode, library: Library) -> Expansion | None:
     elif op == "ROUND":
         parts = [Part("half", "ND_add_float", {"in1": sock("Value"), "in2": val(0.5)}),
                  Part("", "ND_floor_float", {"in": part("half")})]
+    elif op in MATH_OPS:
+        return math_node(node)
     elif op == "LOGARITHM" and (linked(node, "Value_001") or not _same(node.input("Value_001").value, math.e)):
         parts = [Part("num", "ND_ln_float", {"in": sock("Value")}),
                  Part("den", "ND_ln_float", {"in": sock("Value_001")}),
@@ -130,6 +137,8 @@ def _math(node: GNode, library: Library) -> Expansion | None:
 
 def _vector_math(node: GNode, library: Library) -> Expansion | None:
     op = node.props.get("operation")
+    if op in VECTOR_OPS:
+        return vector_math_node(node)
     if op == "SCALE":
         return Expansion([Part("", "ND_multiply_vector3FA", {"in1": sock("Vector"), "in2": sock("Scale")})],
                          {"Vector": ("", "out")})
@@ -384,7 +393,7 @@ def expansion(node: GNode, library: Library, surface: str = "open_pbr") -> Expan
         return _mapping(node)
     if node.bl_idname == "ShaderNodeVectorRotate":
         return _vector_rotate(node)
-    special = SPECIAL.get(node.bl_idname)
+    special = SPECIAL.get(node.bl_idname) or _GRAPHS.get(node.bl_idname)
     if special is not None:
         return special(node)
     if node.bl_idname in NO_EQUIVALENT:

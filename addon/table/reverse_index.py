@@ -23,7 +23,11 @@ from ...mtlx_core.library import Library
 from ...mtlx_core.model import NodeDef
 from ..exp.records import GNode
 from .recipe import Recipe, recipe_for
+from .reverse_color import PROPS_READ as _COLOR_PROPS
 from .reverse_nodes import PROPS_READ
+from .reverse_textures import PROPS_READ as _TEXTURE_PROPS
+
+_SPECIAL_PROPS = PROPS_READ | _COLOR_PROPS | _TEXTURE_PROPS
 
 _CACHE_VERSION = "1"
 _TABLE = Path(__file__).resolve().parent  # addon/table
@@ -46,8 +50,9 @@ _INDEX: dict[int, _Index] = {}
 
 def selecting_props(library: Library) -> frozenset[str]:
     """The RNA properties gather records on a node (where it has them): every one a recipe of the table sets
-    (the reverse table matches on them) and those the special mappings read (reverse_nodes.PROPS_READ)."""
-    return _index(library).props | PROPS_READ
+    (the reverse table matches on them) and those the special mappings read (PROPS_READ of reverse_nodes.py,
+    reverse_color.py and reverse_textures.py)."""
+    return _index(library).props | _SPECIAL_PROPS
 
 
 def candidates(library: Library, bl_idname: str) -> list[tuple[NodeDef, Recipe]]:

@@ -11,16 +11,20 @@ exact returns None (reported as unsupported) or carries a warning saying where i
 - Mix (float, vector uniform/non-uniform, colour MIX/ADD/SUBTRACT/MULTIPLY/DIFFERENCE/SCREEN/OVERLAY/DARKEN/
   LIGHTEN/DIVIDE) -> mix / plus / minus / difference / screen / overlay, or mix(op(A, B), A) for the
   per-channel blends (Cycles: interp(A, op(A, B), t)); the factor clamp is a clamp node (or a clamped value),
-  Clamp Result a clamp after. DIVIDE differs where B is 0 (Blender keeps A). Other blends: unsupported.
+  Clamp Result a clamp after. DIVIDE differs where B is 0 (Blender keeps A). The other blends: reverse_color.py.
 - Map Range linear -> remap (clamp off) or range with doclamp (clamp on; exact while To Min <= To Max),
-  smoothstep -> remap(smoothstep(in)) (exact while From Min < From Max). Stepped/smootherstep: unsupported.
+  smoothstep -> remap(smoothstep(in)) (exact while From Min < From Max). Stepped/smootherstep: reverse_color.py.
 - Clamp -> clamp (Range mode orders the bounds: min/max nodes when they are linked).
 - Separate/Combine Color RGB -> separate3/combine3 color3; HSV through rgbtohsv/hsvtorgb (MaterialX wraps the
-  hue and greys s < 1e-4, Blender doesn't; the same for hue in [0, 1) and positive colours). HSL: unsupported.
+  hue and greys s < 1e-4, Blender doesn't; the same for hue in [0, 1) and positive colours). HSL: reverse_color.py.
 - RGB / Value -> constant (the value lives on the output socket). Invert -> invert (factor 1) or
   mix(invert(c), c, fac) (Cycles: interp(c, 1 - c, fac), unclamped). Gamma -> power (Blender leaves
   non-positive channels unchanged: the same for non-negative colours). RGB to BW -> extract(luminance(c)) with
-  Blender 5.0's luma coefficients (measured: the Linear Rec.709 config's).
+  Blender 5.0's luma coefficients (measured: the Linear Rec.709 config's). Bright/Contrast, Hue/Saturation/Value,
+  Color Ramp and the curves: reverse_color.py; Noise, Wave, Magic, Checker, Gradient, Fresnel, Layer Weight:
+  reverse_textures.py (those modules build on this one, so reverse.py joins their SPECIAL tables to this one's
+  and reverse_index.py their PROPS_READ; the Mix, Map Range and Separate/Combine mappings here import them when
+  they need them).
 - Emission -> surface_unlit (emission = Strength, colour = Color). Mix Shader -> mix of surfaceshaders (the
   factor clamped, as Cycles does). Add Shader: unsupported (MaterialX adds BSDFs/EDFs, never surfaceshaders).
 - Diffuse BSDF -> surface(oren_nayar_diffuse_bsdf with energy compensation: Blender's EON). Other BSDFs: not
@@ -185,7 +189,9 @@ def _mix(node: GNode) -> Expansion | None:
         parts.append(Part("op", f"ND_{_PER_CHANNEL[blend]}_color3", {"in1": a, "in2": b}))
         parts.append(Part(main, "ND_mix_color3", {"fg": part("op"), "bg": a, "mix": fac}))
     else:
-        return None
+        from .reverse_color import mix_blend
+
+        return mix_blend(node)
     if clamp_result:
         parts.append(Part("", "ND_clamp_color3FA", {"in": part("blend")}))
     return Expansion(parts, {f"Result_{suffix}": ("", "out")}, warnings)
@@ -207,7 +213,9 @@ def _map_range(node: GNode) -> Expansion | None:
                     {"in": part("step"), "outlow": feeds["outlow"], "outhigh": feeds["outhigh"]})
         return Expansion([step, main], {out: ("", "out")}, warnings)
     if interpolation != "LINEAR":
-        return None
+        from .reverse_color import map_range_more
+
+        return map_range_more(node)
     clamp = node.props.get("clamp")
     if clamp is None:
         warnings.append("Map Range: clamp was not gathered; Blender's default (clamped) assumed")
@@ -241,6 +249,10 @@ def _separate_color(node: GNode) -> Expansion | None:
         return Expansion([Part("hsv", "ND_rgbtohsv_color3", {"in": sock("Color")}),
                           Part("", "ND_separate3_color3", {"in": part("hsv")})], outputs,
                          ["Separate HSV: MaterialX zeroes hue and saturation where the colour has no positive channel"])
+    if mode == "HSL":
+        from .reverse_color import separate_hsl
+
+        return separate_hsl(node)
     return None
 
 
@@ -253,6 +265,10 @@ def _combine_color(node: GNode) -> Expansion | None:
         return Expansion([Part("hsv", "ND_combine3_color3", channels),
                           Part("", "ND_hsvtorgb_color3", {"in": part("hsv")})], {"Color": ("", "out")},
                          ["Combine HSV: MaterialX wraps the hue into [0, 1) and greys saturations below 1e-4"])
+    if mode == "HSL":
+        from .reverse_color import combine_hsl
+
+        return combine_hsl(node)
     return None
 
 
