@@ -173,6 +173,7 @@ def test_validate_never_shows_a_traceback(path, run):
     assert "root:x:" not in proc.stdout + proc.stderr
 
 
+@pytest.mark.slow  # a real process
 def test_the_real_process_validates_every_hostile_file_without_a_traceback():
     """The whole of test_validate_never_shows_a_traceback in one real process: validate keeps going file after file
     and exits with the worst status, so 1 here means no file was a usage error and none escaped as a traceback."""
@@ -189,6 +190,7 @@ def test_the_real_process_validates_every_hostile_file_without_a_traceback():
     assert "root:x:" not in proc.stdout + proc.stderr
 
 
+@pytest.mark.slow  # a real process
 def test_the_real_process_exits_0_on_a_clean_file_and_2_on_a_usage_error():
     clean = run_mtlx_core_process("info", rel(SAMPLES / "nested_seed.mtlx"))
     _no_traceback(clean)

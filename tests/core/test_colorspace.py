@@ -394,6 +394,7 @@ def test_color_manager_caches_scopes_of_deep_graphs(stdlib):
     assert manager.manage((0.5, 0.5, 0.5), "color3", leaf) == ((SRGB_HALF,) * 3, None)
 
 
+@pytest.mark.slow  # a real process
 def test_cli_eval_shows_the_converted_value():
     run = subprocess.run([sys.executable, "-m", "mtlx_core", "eval", str(CS_DATA / "nested_srgb.mtlx"), "g/out"],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)
@@ -401,6 +402,7 @@ def test_cli_eval_shows_the_converted_value():
     assert run.stdout.strip() == "0.214041, 0.214041, 0.214041"
 
 
+@pytest.mark.slow  # a real process
 def test_cli_eval_reports_an_unsupported_conversion(tmp_path):
     path = tmp_path / "aces.mtlx"
     path.write_text((CS_DATA / "nested_srgb.mtlx").read_text().replace('colorspace="lin_rec709"',

@@ -5,10 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from mtlx_core.library import load_library
 from mtlx_core.library_versions import describe, differing_library_versions
 from mtlx_core.read import read_file
 from tests.conftest import run_mtlx_core_process
+
+pytestmark = pytest.mark.slow  # every test runs the real process
 
 OLD = """<?xml version="1.0"?>
 <materialx version="1.38">

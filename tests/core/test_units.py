@@ -181,6 +181,7 @@ def test_unit_manager_declaration(stdlib):
     assert manager.declaration(doc.descendant("g/angle")) is None  # a compound graph declares nothing
 
 
+@pytest.mark.slow  # a real process
 def test_cli_eval_shows_the_converted_value():
     run = subprocess.run([sys.executable, "-m", "mtlx_core", "eval", str(CS_DATA / "units.mtlx"), "size"],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)

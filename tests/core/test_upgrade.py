@@ -125,6 +125,7 @@ def test_test_documents_are_older_versions_pymaterialx_reads(path):
     assert mx_upgrade(path).getVersionString() == "1.39"
 
 
+@pytest.mark.slow  # PyMaterialX validates each upgraded document
 @needs_mx
 @pytest.mark.oracle
 @pytest.mark.parametrize("path", OWN_DOCS, ids=lambda p: p.name)
@@ -348,6 +349,7 @@ def test_channels_on_a_nodegraph_input_get_their_swizzle_around_the_graph(stdlib
     assert Evaluator(doc, stdlib).evaluate_path("NG/o").value == 3.0
 
 
+@pytest.mark.slow  # scale
 def test_thousands_of_channels_in_one_graph():
     """Generated names and placement stay right at scale (and the upgrade stays linear: about a second)."""
     count = 3000
@@ -414,6 +416,7 @@ def robustness_files() -> list[Path]:
     return sorted(DATA.rglob("*.mtlx")) + sorted(SAMPLES.glob("*.mtlx")) + corpus_files()
 
 
+@pytest.mark.slow  # every document under every older version
 def test_any_document_read_as_any_older_version_upgrades_without_an_exception():
     """Every readable test, hostile, sample and corpus document, relabelled as each older version, runs every rule
     from there on content it was never written for: nothing raises, and what we write reads back."""

@@ -273,6 +273,7 @@ def test_units_go_back(library):
     assert (text, changed) == ("4", {"unit": "parsec"}) and "centimeter" in why
 
 
+@pytest.mark.slow  # a real process
 def test_convert_loads_without_bpy():
     """plan.py's conversions are pure Python: importing them (and the planner) loads no Blender module."""
     from tests.conftest import ROOT

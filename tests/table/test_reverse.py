@@ -11,6 +11,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from tests.conftest import ROOT
 
 
@@ -107,6 +109,7 @@ print(json.dumps({"total": len(library.nodedefs), "runs": runs}))
 """
 
 
+@pytest.mark.slow  # builds every recipe in a real process
 def test_reverse_index_is_cached_on_disk_and_gives_what_the_recipes_give(tmp_path):
     """The first export in a process needs the selecting properties: from the disk cache no recipe is built, and
     what the cache answers (properties, and the one-node recipes per Blender node type) is what building every

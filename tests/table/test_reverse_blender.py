@@ -440,6 +440,7 @@ def test_vector_math_operations(op):
     _check(doc, [_VMATH[op]((4 * u - 2, 3 * v - 1.2, 0.35), b, c) for u, v in POINTS])
 
 
+@pytest.mark.slow  # a fresh Python process per module
 @pytest.mark.parametrize("first", ["reverse_graph", "reverse_color", "reverse_textures", "reverse_math",
                                    "reverse_index", "reverse_nodes"])
 def test_each_module_imports_first(first):
