@@ -35,7 +35,7 @@ def _since(major: int, minor: int) -> bool:
 
 
 # -- materials and worlds --------------------------------------------------------------------------------------
-def material_tree(material: Any) -> Any:
+def material_tree(material: bpy.types.Material) -> bpy.types.ShaderNodeTree:
     """The material's node tree, made if it has none.
 
     4.5: ``bpy.data.materials.new()`` (and the material the USD importer hands to ``on_material_import``) has
@@ -50,7 +50,7 @@ def material_tree(material: Any) -> Any:
     return material.node_tree
 
 
-def world_tree(world: Any) -> Any:
+def world_tree(world: bpy.types.World) -> bpy.types.ShaderNodeTree:
     """The world's node tree, made if it has none. 4.5: a new world has no tree (``use_nodes``); 5.0+: it has one.
     Bites: bench/fidelity_lib.py (``world.use_nodes = True``)."""
     if world.node_tree is None:
@@ -111,7 +111,7 @@ def has_input(bl_idname: str, identifier: str) -> bool:
     return identifier in node_inputs(bl_idname)
 
 
-def socket(sockets: Iterable[Any], key: str) -> Any | None:
+def socket(sockets: Iterable[bpy.types.NodeSocket], key: str) -> bpy.types.NodeSocket | None:
     """The socket whose identifier is `key`, else the first whose name is `key`, else None.
 
     4.5 names the factor sockets "Fac" (Mix Shader, MixRGB, Invert, Hue/Saturation, RGB Curves, Vector Curves,

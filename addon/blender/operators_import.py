@@ -22,7 +22,7 @@ import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, FloatVectorProperty, StringProperty
@@ -30,6 +30,9 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..context import DOCUMENT_KEY, ImportOptions, ImportReport, is_top_level
 from .preferences import import_options_from
+
+if TYPE_CHECKING:  # the builder loads the whole table: not at registration
+    from ..imp.builder import BuildResult
 
 LOG_PROP = "materialx_import_log"  # custom property on imported datablocks: name of their import log text
 LOG_SUFFIX = " import log"
@@ -71,7 +74,8 @@ class Progress:
         return update
 
 
-def run_importer(path: str, options: ImportOptions, progress: ProgressFn) -> tuple[ImportReport, Any]:
+def run_importer(path: str, options: ImportOptions, progress: ProgressFn
+                 ) -> tuple[ImportReport, BuildResult | None]:
     """``import_materialx``, passing `progress` on when the importer accepts it (see the module docstring)."""
     from ..imp.pipeline import import_materialx
 
@@ -212,7 +216,7 @@ def object_under_cursor(context, event):
 class FileOutcome:
     path: str
     report: ImportReport | None = None
-    result: Any = None
+    result: BuildResult | None = None
     failure: str = ""  # an unexpected exception, already rolled back by the importer
     log: str = ""
 

@@ -9,12 +9,14 @@ from __future__ import annotations
 import dataclasses
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, IntProperty, StringProperty
 
 from ..context import ImportOptions
+
+T = TypeVar("T")
 
 ROOT_PACKAGE = __package__.rpartition(".")[0]  # this module lives in <root>.addon
 # ExportOptions.surface values, spelled as the export operator spells them.
@@ -117,7 +119,7 @@ def _folders(items) -> tuple[str, ...]:
     return tuple(dict.fromkeys(paths))
 
 
-def import_options_from(operator: Any, context) -> ImportOptions:
+def import_options_from(operator: bpy.types.Operator, context: bpy.types.Context) -> ImportOptions:
     """The import options of one operator run: the operator's own settings plus the preferences' folders."""
     prefs = preferences(context)
     return ImportOptions(
@@ -144,7 +146,7 @@ def export_defaults(context) -> ExportDefaults:
                           search_paths=_folders(prefs.library_paths))
 
 
-def export_options_from(operator: Any, context, options_type: type) -> Any:
+def export_options_from(operator: bpy.types.Operator, context: bpy.types.Context, options_type: type[T]) -> T:
     """Build the exporter's options dataclass (`options_type`, e.g. ``exporter.ExportOptions``): the preference
     defaults, and for every other field, or one the user set on the operator, the operator's property."""
     defaults = dataclasses.asdict(export_defaults(context))

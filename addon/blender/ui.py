@@ -48,7 +48,7 @@ class MATERIALX_FH_mtlx(bpy.types.FileHandler):  # noqa: N801 (Blender's naming 
         return drop_target_ok(context)
 
 
-def panel_target(context) -> tuple[str, Any] | None:
+def panel_target(context: bpy.types.Context) -> tuple[str, bpy.types.ShaderNodeTree | bpy.types.Material] | None:
     """('group', node group) or ('material', material) the panel describes, or None."""
     space = context.space_data
     tree = getattr(space, "edit_tree", None)
