@@ -263,8 +263,10 @@ def test_shared_definition_groups_are_kept_once_only_when_they_compute_the_same(
             return group
 
         def user(group):
-            mat = bpy.data.materials.new(f"uses {group.name}")
-            mat.node_tree.nodes.new("ShaderNodeGroup").node_tree = group
+            from mtlx_bridge.addon.blender.compat import material_tree
+
+            mat = bpy.data.materials.new(f"uses {group.name}")  # 4.5: no node tree until asked
+            material_tree(mat).nodes.new("ShaderNodeGroup").node_tree = group
             return mat
 
         first, same, other_op, other_value = (definition("mx/ND_a", "ADD", 0.5), definition("mx/ND_a", "ADD", 0.5),
