@@ -412,7 +412,7 @@ def expand_packages(paths: list[str], summary: RunSummary) -> list[str]:
     """Each .zip package replaced by its .mtlx documents, extracted (safely) into ``<blend>_files/<zip name>/``
     beside the saved .blend; an unsaved file extracts into Blender's temporary folder and packs the textures
     into the .blend on import, so nothing points into a folder that goes away."""
-    from ..tools.packages import PackageError, extract
+    from ..tools.packages import PackageError, extract_documents
 
     out: list[str] = []
     for path in paths:
@@ -422,14 +422,12 @@ def expand_packages(paths: list[str], summary: RunSummary) -> list[str]:
         blend = bpy.data.filepath
         root = Path(blend).with_name(f"{Path(blend).stem}_files") if blend else Path(bpy.app.tempdir) / "materialx"
         try:
-            documents = extract(path, root / Path(path).stem)
+            documents = extract_documents(path, root / Path(path).stem)
         except PackageError as exc:
             summary.notes.append(str(exc))
             continue
-        if not documents:
-            summary.notes.append(f"{Path(path).name} holds no .mtlx document")
         out += [str(d) for d in documents]
-        if documents and not blend:
+        if not blend:
             summary.pack_images = True
             summary.notes.append(f"{Path(path).name}: the file is not saved yet, so its textures are packed")
     return out

@@ -128,7 +128,7 @@ def _import(args: argparse.Namespace) -> int:
 def _documents(args: argparse.Namespace) -> list[Path] | None:
     """The documents to import: the file itself, or every .mtlx of a zip package, extracted (safely) into
     --extract-to or a folder beside the output .blend, ``OUT_files/<zip name>/``."""
-    from .packages import PackageError, extract
+    from .packages import PackageError, extract_documents
 
     path = Path(args.file)
     if path.suffix.lower() != ".zip":
@@ -136,12 +136,9 @@ def _documents(args: argparse.Namespace) -> list[Path] | None:
     output = Path(args.output).resolve()
     dest = Path(args.extract_to) if args.extract_to else output.with_name(f"{output.stem}_files") / path.stem
     try:
-        documents = extract(path, dest)
+        documents = extract_documents(path, dest)
     except PackageError as exc:
         print(exc, file=sys.stderr)
-        return None
-    if not documents:
-        print(f"{path}: error: the zip holds no .mtlx document", file=sys.stderr)
         return None
     print(f"extracted {path.name} into {dest} ({len(documents)} document(s))")
     return documents

@@ -213,6 +213,15 @@ def extract(zip_path: str | os.PathLike, dest: str | os.PathLike, limits: ZipLim
     return documents
 
 
+def extract_documents(zip_path: str | os.PathLike, dest: str | os.PathLike,
+                      limits: ZipLimits = ZipLimits()) -> list[Path]:
+    """``extract`` for an import of one package: a zip without a .mtlx document is refused like a bad zip."""
+    documents = extract(zip_path, dest, limits)
+    if not documents:
+        raise PackageError("the zip holds no .mtlx document", file=str(zip_path))
+    return documents
+
+
 def _copy_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, target: Path, zip_path: Path, limits: ZipLimits,
                  budget: int) -> int:
     """Stream one member to disk, stopping as soon as it passes its declared size or a bound."""

@@ -139,6 +139,15 @@ def test_extract_returns_the_documents_and_a_second_extract_reuses_them(tmp_path
     assert packages.extract(pkg, dest) == [dest / "c.mtlx"] and not (dest / "a.mtlx").exists()
 
 
+def test_a_package_to_import_must_hold_a_document(tmp_path):
+    pkg = _zip(tmp_path / "textures_only.zip", {"tex.png": b"png"})
+    with pytest.raises(packages.PackageError, match=r"holds no \.mtlx document") as info:
+        packages.extract_documents(pkg, tmp_path / "out")
+    assert "textures_only.zip" in str(info.value)
+    assert packages.extract_documents(_zip(tmp_path / "p.zip", {"a.mtlx": DOC}), tmp_path / "o2") == [
+        tmp_path / "o2" / "a.mtlx"]
+
+
 def test_shards_partition_by_package_deterministically(tmp_path):
     root = tmp_path / "lib"
     for i in range(12):
