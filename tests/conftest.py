@@ -73,6 +73,12 @@ def run_mtlx_core_process(*args: str | Path, timeout: float = 300) -> subprocess
                           text=True, encoding="utf-8", errors="replace", timeout=timeout, check=False)
 
 
+def run_addon_cli(*args: str | Path, cwd: str | Path = ROOT, timeout: float = 600) -> subprocess.CompletedProcess:
+    """``python addon/cli.py ARGS`` in a real process (what a pipeline runs), from `cwd`."""
+    return subprocess.run([sys.executable, str(ROOT / "addon" / "cli.py"), *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+
+
 def run_mtlx_core_in_process(*args: str | Path, timeout: float = 300) -> subprocess.CompletedProcess:
     """The same call through ``mtlx_core.cli.main(argv)`` in this process: same working folder, same exit status
     (argparse's SystemExit included), stdout encoded strictly as UTF-8 and stderr with backslashreplace as a real

@@ -7,16 +7,14 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from tests.bpy.harness import ROOT, bridge
-from tests.conftest import CORPUS
+from tests.conftest import CORPUS, run_addon_cli
 
 pytestmark = pytest.mark.bpy
-CLI = str(ROOT / "addon" / "cli.py")
 SAMPLES = ROOT / "samples"
 
 TEXTURED = """<?xml version="1.0"?>
@@ -42,7 +40,7 @@ TEXTURED = """<?xml version="1.0"?>
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, CLI, *args], capture_output=True, text=True, check=False, cwd=cwd)
+    return run_addon_cli(*args, cwd=cwd)
 
 
 def _textured(folder: Path) -> Path:

@@ -6,15 +6,14 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from tests.bpy.harness import ROOT, bridge, render_output
+from tests.bpy.harness import bridge, render_output
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
-CLI = str(ROOT / "addon" / "cli.py")
 
 MISSING = """<?xml version="1.0"?>
 <materialx version="1.39">
@@ -45,7 +44,7 @@ MISSING = """<?xml version="1.0"?>
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, CLI, *args], capture_output=True, text=True, check=False, cwd=cwd)
+    return run_addon_cli(*args, cwd=cwd)
 
 
 def _reopen(blend: Path):

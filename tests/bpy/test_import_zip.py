@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -12,11 +11,11 @@ import pytest
 
 from tests.bpy.harness import bridge, reset_blender
 from tests.bpy.test_library import DOC, _png
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 
 ROOT = Path(__file__).resolve().parents[2]
-CLI = ROOT / "addon" / "cli.py"
 
 
 def _zip(path: Path, name: str = "Oak", escape: bool = False) -> Path:
@@ -29,7 +28,7 @@ def _zip(path: Path, name: str = "Oak", escape: bool = False) -> Path:
 
 
 def _cli(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(CLI), *map(str, args)], capture_output=True, text=True, timeout=600)
+    return run_addon_cli(*args)
 
 
 def _reopen(path: Path) -> dict:

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.bpy.harness import reset_blender
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 
@@ -76,8 +77,7 @@ def _packages(root: Path) -> Path:
 
 
 def _library(*args: str | Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(CLI), "library", *map(str, args)], capture_output=True, text=True,
-                          timeout=900, cwd=ROOT)
+    return run_addon_cli("library", *args, timeout=900)
 
 
 @pytest.fixture(scope="module")
