@@ -15,7 +15,6 @@ from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _zip(path: Path, name: str = "Oak", escape: bool = False) -> Path:
