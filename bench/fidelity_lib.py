@@ -27,14 +27,13 @@ import hashlib
 import os
 import re
 import shutil
-import struct
 import sys
 import tempfile
-import zlib
 from pathlib import Path
 
 import numpy as np
 from common import ROOT, load_bridge  # noqa: F401 - the benches' one loader; this folder is first on sys.path
+from png_writer import encode_png
 
 OSL_UV = "mx_fid_uv"  # an unused parameter fed by a UV Map node, so that Cycles exports the UV attribute
 OSL_RGB = "mx_fid_rgb"
@@ -445,15 +444,7 @@ def _world_tree(world):
 def write_png(path: str | os.PathLike, rgb: np.ndarray) -> None:
     """Write an (H, W, 3) array of 0..1 floats as an 8-bit PNG, top row first."""
     data = (np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    height, width = data.shape[:2]
-    raw = b"".join(b"\x00" + data[row].tobytes() for row in range(height))
-
-    def chunk(tag: bytes, body: bytes) -> bytes:
-        return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
-    Path(path).write_bytes(png)
+    Path(path).write_bytes(encode_png([row.tobytes() for row in data]))
 
 
 # 3x5 glyphs for contact-sheet labels: each glyph is five rows of three bits.

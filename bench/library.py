@@ -14,13 +14,13 @@ from __future__ import annotations
 import argparse
 import runpy
 import statistics
-import struct
 import sys
 import tempfile
 import time
-import zlib
 from collections import Counter
 from pathlib import Path
+
+from png_writer import flat_png
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -57,16 +57,6 @@ DOC = """<?xml version="1.0"?>
 """
 
 
-def _png() -> bytes:
-    raw = b"".join(b"\0" + bytes((180, 90, 40)) * 8 for _ in range(8))
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 8, 8, 8, 2, 0, 0, 0))
-            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-
-
 def generate(folder: Path, count: int) -> Path:
     """`count` documents in one folder per ten (each folder a catalog), each with its texture."""
     src = folder / "generated"
@@ -74,7 +64,7 @@ def generate(folder: Path, count: int) -> Path:
         sub = src / f"set{i // 10:03d}" / f"doc{i:04d}"
         sub.mkdir(parents=True, exist_ok=True)
         (sub / f"doc{i:04d}.mtlx").write_text(DOC.format(i=i, a=round(0.1 + 0.8 * (i % 10) / 10, 3)))
-        (sub / "tex.png").write_bytes(_png())
+        (sub / "tex.png").write_bytes(flat_png((180, 90, 40), 8))
     return src
 
 

@@ -5,15 +5,14 @@ the real command, the reopened library .blend, its catalog file, the JSON report
 from __future__ import annotations
 
 import json
-import struct
 import subprocess
 import sys
 import zipfile
-import zlib
 from pathlib import Path
 
 import pytest
 
+from bench.png_writer import flat_png
 from tests.bpy.harness import reset_blender
 from tests.conftest import run_addon_cli
 
@@ -48,24 +47,13 @@ BAD = """<?xml version="1.0"?>
 """
 
 
-def _png(rgb: tuple[int, int, int], size: int = 4) -> bytes:
-    """A tiny RGB PNG, written by hand (no image library needed to make test data)."""
-    raw = b"".join(b"\0" + bytes(rgb) * size for _ in range(size))
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-
-    header = struct.pack(">IIBBBBB", size, size, 8, 2, 0, 0, 0)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
-
-
 def _packages(root: Path) -> Path:
     src = root / "src"
     src.mkdir(parents=True)
     for i, name in enumerate(NAMES):
         with zipfile.ZipFile(src / f"{name}.zip", "w") as zf:
             zf.writestr(f"{name}.mtlx", DOC.format(name=name))
-            zf.writestr(f"textures/{name}.png", _png((200 - 60 * i, 60 + 60 * i, 40)))
+            zf.writestr(f"textures/{name}.png", flat_png((200 - 60 * i, 60 + 60 * i, 40), 4))
             zf.writestr("LICENSE.txt", "CC0 1.0 Universal\n\nNo rights reserved.\n")
     (src / "broken.zip").write_bytes(b"PK\x03\x04 this was cut short")
     with zipfile.ZipFile(src / "evil.zip", "w") as zf:
