@@ -6,12 +6,12 @@ material, and of a small Principled material against Blender's own C++ MaterialX
    material is exported. Printed: the whole ``export_materialx``, and its floor, ``gather`` alone (reading the
    trees through bpy, which any exporter pays): the ratio export / gather says how far above that floor we are.
    Blender's exporter can't be compared on it: it folds the constant graph into a single value.
-2. A small material (Principled BSDF; Base Color from an Image Texture through Texture Coordinate, Mapping and a
-   Mix, Roughness from a Math node reading the image, Alpha from the image's alpha) on a one-triangle mesh.
-   Ours: ``export_materialx`` of the material. Blender's: ``bpy.ops.wm.usd_export(selected_objects_only=True,
-   generate_materialx_network=True, generate_preview_surface=False, export_textures_mode="KEEP", ...)`` of that
-   object, to .usda and to .usdc (the faster one is the baseline). Best of N, interleaved. Ratio ours / Blender
-   (goal <= 1.0x).
+2. A material an artist builds (``nested_material``): a Principled BSDF fed by a group holding a group, inside
+   it a Noise Texture through a Color Ramp and a Mix in Multiply mode (Base Color) and a Bump of the noise
+   (Normal), on a one-triangle mesh. Ours: ``export_materialx`` of the material. Blender's:
+   ``bpy.ops.wm.usd_export(selected_objects_only=True, generate_materialx_network=True,
+   generate_preview_surface=False, export_textures_mode="KEEP", ...)`` of that object, to .usda and to .usdc (the
+   faster one is the baseline). Alternating runs, medians. Ratio ours / Blender (goal <= 1.0x).
 
 Usage: python bench/export.py [--nodes 5000] [--per-graph 100] [--depth 5] [--repeat 3] [--repeat-small 25]
 """
@@ -22,7 +22,7 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from common import ROOT, arguments, generate, load_bridge, timed  # this script's folder is first on sys.path
+from common import arguments, generate, load_bridge, timed  # this script's folder is first on sys.path
 
 
 def _material(name: str):
@@ -57,32 +57,59 @@ def wrap_graphs(groups) -> object:
     return mat
 
 
-def small_material(texture: Path):
-    """Principled BSDF fed by an image (through Texture Coordinate and Mapping), a Math node and a Mix."""
+def _group(name: str, inputs: dict[str, str], outputs: dict[str, str]):
     import bpy
 
-    mat, tree = _material("bench_small")
+    group = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    for sock, kind in inputs.items():
+        group.interface.new_socket(sock, in_out="INPUT", socket_type=kind)
+    for sock, kind in outputs.items():
+        group.interface.new_socket(sock, in_out="OUTPUT", socket_type=kind)
+    return group, group.nodes.new("NodeGroupInput"), group.nodes.new("NodeGroupOutput")
+
+
+def nested_material():
+    """Principled BSDF fed by a group holding a group: inside, a Noise Texture through a Color Ramp (three stops,
+    Ease) and a Mix in Multiply mode gives Base Color, and a Bump of the noise gives Normal."""
+    inner, gin, gout = _group("bench_inner", {"Vector": "NodeSocketVector", "Tint": "NodeSocketColor"},
+                              {"Color": "NodeSocketColor", "Normal": "NodeSocketVector"})
+    t = inner
+    noise = t.nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value, noise.inputs["Detail"].default_value = 4.0, 3.0
+    ramp = t.nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.interpolation = "EASE"
+    ramp.color_ramp.elements.new(0.5).color = (0.9, 0.4, 0.1, 1.0)
+    mix = t.nodes.new("ShaderNodeMix")
+    mix.data_type, mix.blend_type = "RGBA", "MULTIPLY"
+    mix.inputs["Factor"].default_value = 0.8
+    bump = t.nodes.new("ShaderNodeBump")
+    bump.inputs["Distance"].default_value = 0.02
+    t.links.new(gin.outputs["Vector"], noise.inputs["Vector"])
+    t.links.new(noise.outputs["Fac"], ramp.inputs["Fac"])
+    t.links.new(ramp.outputs["Color"], next(s for s in mix.inputs if s.identifier == "A_Color"))
+    t.links.new(gin.outputs["Tint"], next(s for s in mix.inputs if s.identifier == "B_Color"))
+    t.links.new(next(s for s in mix.outputs if s.identifier == "Result_Color"), gout.inputs["Color"])
+    t.links.new(noise.outputs["Fac"], bump.inputs["Height"])
+    t.links.new(bump.outputs["Normal"], gout.inputs["Normal"])
+    outer, oin, oout = _group("bench_outer", {"Vector": "NodeSocketVector"},
+                              {"Color": "NodeSocketColor", "Normal": "NodeSocketVector"})
+    node = outer.nodes.new("ShaderNodeGroup")
+    node.node_tree = inner
+    node.inputs["Tint"].default_value = (0.7, 0.8, 1.0, 1.0)
+    outer.links.new(oin.outputs["Vector"], node.inputs["Vector"])
+    outer.links.new(node.outputs["Color"], oout.inputs["Color"])
+    outer.links.new(node.outputs["Normal"], oout.inputs["Normal"])
+
+    mat, tree = _material("bench_nested_group")
     out = tree.nodes.new("ShaderNodeOutputMaterial")
     bsdf = tree.nodes.new("ShaderNodeBsdfPrincipled")
     coords = tree.nodes.new("ShaderNodeTexCoord")
-    mapping = tree.nodes.new("ShaderNodeMapping")
-    mapping.inputs["Scale"].default_value = (2.0, 2.0, 1.0)
-    image = tree.nodes.new("ShaderNodeTexImage")
-    image.image = bpy.data.images.load(str(texture))
-    mix = tree.nodes.new("ShaderNodeMix")
-    mix.data_type = "RGBA"
-    rough = tree.nodes.new("ShaderNodeMath")
-    rough.operation = "MULTIPLY"
-    rough.inputs[1].default_value = 0.5
-    links = tree.links
-    links.new(coords.outputs["UV"], mapping.inputs["Vector"])
-    links.new(mapping.outputs[0], image.inputs["Vector"])
-    links.new(image.outputs["Color"], next(s for s in mix.inputs if s.identifier == "A_Color"))
-    links.new(next(s for s in mix.outputs if s.identifier == "Result_Color"), bsdf.inputs["Base Color"])
-    links.new(image.outputs["Color"], rough.inputs[0])  # a colour into a float socket: its luminance
-    links.new(image.outputs["Alpha"], bsdf.inputs["Alpha"])
-    links.new(rough.outputs[0], bsdf.inputs["Roughness"])
-    links.new(bsdf.outputs[0], out.inputs["Surface"])
+    group = tree.nodes.new("ShaderNodeGroup")
+    group.node_tree = outer
+    tree.links.new(coords.outputs["UV"], group.inputs["Vector"])
+    tree.links.new(group.outputs["Color"], bsdf.inputs["Base Color"])
+    tree.links.new(group.outputs["Normal"], bsdf.inputs["Normal"])
+    tree.links.new(bsdf.outputs[0], out.inputs["Surface"])
     return mat
 
 
@@ -137,29 +164,30 @@ def main() -> int:
     print(f"  ratio export / gather: {best_export / best_gather:.2f}x   export / import: "
           f"{best_export / import_time:.2f}x")
 
-    # 2. a small material: ours against Blender's USD + MaterialX export
+    # 2. the nested-group material: ours against Blender's USD + MaterialX export, alternating, median
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    small = small_material(ROOT / "samples" / "textures" / "checker.png")
+    small = nested_material()
     one_triangle(small)
     usd = {"selected_objects_only": True, "generate_materialx_network": True, "generate_preview_surface": False,
            "export_textures_mode": "KEEP", "export_lights": False, "export_cameras": False,
            "export_animation": False}
+    report = export_materialx(tmp / "nested_group_check.mtlx", [small])
     ours, blender = [], {"usda": [], "usdc": []}
-    for i in range(args.repeat_small):  # interleaved, so every exporter sees the same machine load
+    for i in range(args.repeat_small):  # alternating, so every exporter sees the same machine load
         ours.append(timed(lambda i=i: export_materialx(tmp / f"small{i}.mtlx", [small])))
         for ext, times in blender.items():
             times.append(timed(lambda ext=ext, i=i: bpy.ops.wm.usd_export(filepath=str(tmp / f"small{i}.{ext}"),
                                                                             **usd)))
-    best_ours = min(ours)
-    base_ext = min(blender, key=lambda e: min(blender[e]))
-    best_blender = min(blender[base_ext])
-    print(f"small material (Principled + image + Mapping + Math + Mix), best of {args.repeat_small}")
-    print(f"  ours (export_materialx): {best_ours * 1e3:8.2f} ms   "
-          f"median {statistics.median(ours) * 1e3:.2f}")
+    base_ext = min(blender, key=lambda e: statistics.median(blender[e]))
+    med_ours, med_blender = statistics.median(ours), statistics.median(blender[base_ext])
+    print(f"nested-group material (Noise -> Color Ramp -> Mix Multiply, Bump, in a group in a group; Principled), "
+          f"median of {args.repeat_small}; ours: {len(report.unsupported)} unsupported, {len(report.warnings)} "
+          "warnings")
+    print(f"  ours (export_materialx): {med_ours * 1e3:8.2f} ms   best {min(ours) * 1e3:.2f}")
     for ext, times in blender.items():
-        print(f"  Blender usd_export .{ext} + MaterialX: {min(times) * 1e3:8.2f} ms   "
-              f"median {statistics.median(times) * 1e3:.2f}")
-    print(f"  ratio ours / Blender (.{base_ext}): {best_ours / best_blender:.2f}x   (goal <= 1.0x)")
+        print(f"  Blender usd_export .{ext} + MaterialX: {statistics.median(times) * 1e3:8.2f} ms   "
+              f"best {min(times) * 1e3:.2f}")
+    print(f"  ratio ours / Blender (.{base_ext}), medians: {med_ours / med_blender:.2f}x   (goal <= 1.0x)")
     return 0
 
 

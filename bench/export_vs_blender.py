@@ -117,6 +117,24 @@ def _math(op, b=0.7, c=0.9):
     return build
 
 
+def _ramp_input(idname, low, high):
+    """u mapped to [low, high] into the node's first input (Blackbody's temperature, Wavelength's nm)."""
+    def build(t, uv):
+        sep = _new(t, "ShaderNodeSeparateXYZ")
+        t.links.new(uv, sep.inputs[0])
+        scale = _new(t, "ShaderNodeMath", operation="MULTIPLY_ADD")
+        t.links.new(sep.outputs[0], scale.inputs[0])
+        scale.inputs[1].default_value, scale.inputs[2].default_value = high - low, low
+        n = _new(t, idname)
+        t.links.new(scale.outputs[0], n.inputs[0])
+        return n.outputs[0]
+    return build
+
+
+_blackbody = _ramp_input("ShaderNodeBlackbody", 1000.0, 12000.0)
+_wavelength = _ramp_input("ShaderNodeWavelength", 400.0, 700.0)
+
+
 CASES = {
     "Mix Multiply": _mix("MULTIPLY"), "Mix Burn": _mix("BURN"), "Mix Dodge": _mix("DODGE"),
     "Mix Soft Light": _mix("SOFT_LIGHT"), "Mix Linear Light": _mix("LINEAR_LIGHT"), "Mix Exclusion": _mix("EXCLUSION"),
@@ -143,6 +161,13 @@ CASES = {
     "Combine HSL": _combine_hsl,
     "Math Ping-Pong": _math("PINGPONG"), "Math Wrap": _math("WRAP", 0.7, 0.2), "Math Smooth Min": _math("SMOOTH_MIN"),
     "Math Compare": _math("COMPARE", 0.5, 0.2),
+    "Brick (mortar, saturated tint)": _simple("ShaderNodeTexBrick", "Color", Scale=4.3, Bias=1.0),
+    "Brick (tinted)": _simple("ShaderNodeTexBrick", "Color", Scale=4.3),
+    "Voronoi F1 3D": _simple("ShaderNodeTexVoronoi", "Distance", Scale=4.3),
+    "Voronoi F2 2D": _simple("ShaderNodeTexVoronoi", "Distance", voronoi_dimensions="2D", feature="F2", Scale=4.3),
+    "White Noise 3D": _simple("ShaderNodeTexWhiteNoise", "Value"),
+    "Blackbody": _blackbody,
+    "Wavelength": _wavelength,
 }
 
 

@@ -25,6 +25,8 @@ from ..context import is_shared_group
 from ..table.recipe import port_types
 from ..table.reverse import expansion, record
 from ..table.reverse_nodes import BLENDER_LUMA, NO_EQUIVALENT, Feed, Part, sock, val
+from ..table.reverse_nodes2 import LOST_OUTPUTS, lost_reason
+from ..table.reverse_textures2 import LOST
 from ..table.types import interface_type
 from .records import GInterfaceSocket, GNode, GSocket, GTree, Trees
 from .unmap import Unmapper, mtlx_name
@@ -93,12 +95,17 @@ def _expand_tree(tree: GTree, library: Library, surface: str, done: NativeExport
         where = f"{tree.name}/{node.name}"
         exp = expansion(node, library, surface)
         if exp is None:
-            reason = NO_EQUIVALENT.get(node.bl_idname, "no exact MaterialX equivalent")
+            reason = (NO_EQUIVALENT.get(node.bl_idname) or LOST.get(node.bl_idname) or lost_reason(node)
+                      or "no exact MaterialX equivalent")
             done.warnings.append(f"{where}: {reason}; links from it are dropped (their sockets' values stay)")
             rewire.update({(node.name, s.identifier): None for s in node.outputs})
             nodes.append(node)  # unmap reports it as unsupported
             continue
         done.warnings += [f"{where}: {w}" for w in exp.warnings]
+        lost = LOST_OUTPUTS.get(node.bl_idname, {})
+        done.warnings += [f"{where}: output '{s.identifier}' is lost ({lost.get(s.identifier, 'no MaterialX form')});"
+                          " its links are dropped" for s in node.outputs if s.from_kind and s.identifier not in
+                          exp.outputs]
         names = {p.key: _unique(node.name if not p.key else f"{node.name}_{p.key}", taken) for p in exp.parts}
         kinds = {tgt: node.output(b).kind for b, tgt in exp.outputs.items() if node.output(b) is not None}
         for p in exp.parts:
@@ -260,6 +267,8 @@ def finish_filenames(doc: Document, export_path: str, mode: str, ours: Iterable[
     share a folder gets that folder as its ``fileprefix``, stripped from the inputs. A scope that already has a
     fileprefix, or holds file names it didn't write, is left alone."""
     ours = {p.replace("\\", "/") for p in ours}
+    if not ours:
+        return  # no file of this export's to make relative or to factor (a walk of every element saved)
     folder = os.path.dirname(os.path.abspath(export_path))
     mine: list[Input] = []
     for el in doc.walk():

@@ -29,16 +29,14 @@ exact returns None (reported as unsupported) or carries a warning saying where i
   factor clamped, as Cycles does). Add Shader: unsupported (MaterialX adds BSDFs/EDFs, never surfaceshaders).
 - Diffuse BSDF -> surface(oren_nayar_diffuse_bsdf with energy compensation: Blender's EON). Other BSDFs: not
   mapped here (unsupported).
-- Texture Coordinate UV / Object / Normal -> texcoord / position / normal (object space); Generated, Camera,
-  Window and Reflection have no MaterialX node. UV Map -> texcoord (active map) or geompropvalue (named);
-  Color Attribute -> geomcolor or geompropvalue the same way. Geometry Position / Normal -> position / normal
-  (world), Incoming -> -viewdirection. Vector Transform (object/world) -> transformpoint/vector/normal.
+- Texture Coordinate, UV Map, Color Attribute, Attribute, Geometry, Object Info, Normal Map and Vector
+  Displacement: reverse_nodes2.py (reverse_textures.py joins its SPECIAL and PROPS_READ to its own).
+  Vector Transform (object/world) -> transformpoint/vector/normal.
   In reverse.py: Vector Rotate (axis, X/Y/Z) -> rotate3d around Center (Euler: unsupported); Mapping ->
   multiply / rotate3d / add (POINT, VECTOR), subtract / rotate3d / divide (TEXTURE), divide / rotate3d /
   normalize (NORMAL), Euler X then Y then Z as Blender applies them; exact (place2d is 2D: it drops z, and
   its rotation pivots and orders differ, so it is not used). A linked Rotation: unsupported.
-- Normal Map (tangent space, active UV map) -> normalmap; Blender blends by Strength where MaterialX scales
-  x and y (the same at Strength 1). Bump -> bump (scale = 16 x Distance, the importer's mapping read back;
+- Bump -> bump (scale = 16 x Distance, the importer's mapping read back;
   approximate as that is). Displacement (object space) -> displacement of (Height - Midlevel).
 - Image Texture -> image: file (absolute here; exp/natives.finish_filenames makes it relative and factors
   ``fileprefix``), colour space, address mode from extension, filtertype from interpolation (table/images.py);
@@ -311,66 +309,7 @@ def _mix_shader(node: GNode) -> Expansion | None:
     return Expansion(parts, {"Shader": ("", "out")})
 
 
-# -- geometry and textures -----------------------------------------------------------------------------------
-_TEXCOORD = {"UV": ("ND_texcoord_vector3", {}), "Object": ("ND_position_vector3", {"space": val("object")}),
-             "Normal": ("ND_normal_vector3", {"space": val("object")})}
-
-
-def _texcoord(node: GNode) -> Expansion | None:
-    parts: list[Part] = []
-    outputs: dict[str, tuple[str, str]] = {}
-    warnings: list[str] = []
-    for out in node.outputs:
-        if not out.from_kind:
-            continue  # unused
-        spec = _TEXCOORD.get(out.identifier)
-        if spec is None:
-            warnings.append(f"Texture Coordinate '{out.identifier}' has no MaterialX node; its links are dropped")
-            continue
-        key = out.identifier.lower() if parts else ""
-        parts.append(Part(key, spec[0], dict(spec[1])))
-        outputs[out.identifier] = (key, "out")
-    return Expansion(parts, outputs, warnings) if parts else None
-
-
-def _uv_map(node: GNode) -> Expansion | None:
-    name = node.props.get("uv_map") or ""
-    if not name:
-        return _one("ND_texcoord_vector3", {}, {"UV": "out"})
-    return _one("ND_geompropvalue_vector3", {"geomprop": val(name)}, {"UV": "out"},
-                [f"UV map '{name}' exported as the geometric property of that name"])
-
-
-def _vertex_color(node: GNode) -> Expansion | None:
-    name = node.props.get("layer_name")
-    warnings = [] if name is not None else ["Color Attribute: layer name not gathered; the active one assumed"]
-    if not name:
-        return _one("ND_geomcolor_color3", {}, {"Color": "out"}, warnings)
-    return _one("ND_geompropvalue_color3", {"geomprop": val(name)}, {"Color": "out"},
-                [f"colour attribute '{name}' exported as the geometric property of that name"])
-
-
-def _geometry(node: GNode) -> Expansion | None:
-    """Position and Normal are world-space position/normal; Incoming points to the eye: -viewdirection."""
-    parts: list[Part] = []
-    outputs: dict[str, tuple[str, str]] = {}
-    warnings: list[str] = []
-    for out in node.outputs:
-        if not out.from_kind:
-            continue
-        key = out.identifier.lower().replace(" ", "_") if parts else ""
-        if out.identifier in ("Position", "Normal"):
-            parts.append(Part(key, f"ND_{out.identifier.lower()}_vector3", {"space": val("world")}))
-        elif out.identifier == "Incoming":
-            parts += [Part(f"{key}view", "ND_viewdirection_vector3"),
-                      Part(key, "ND_multiply_vector3FA", {"in1": part(f"{key}view"), "in2": val(-1.0)})]
-        else:
-            warnings.append(f"Geometry '{out.identifier}' has no MaterialX node; its links are dropped")
-            continue
-        outputs[out.identifier] = (key, "out")
-    return Expansion(parts, outputs, warnings) if parts else None
-
-
+# -- geometry and textures (the input nodes and normals: reverse_nodes2.py) -------------------------------
 _SPACES = {"WORLD": "world", "OBJECT": "object"}
 
 
@@ -389,14 +328,6 @@ def _diffuse(node: GNode) -> Expansion | None:
     bsdf = Part("bsdf", "ND_oren_nayar_diffuse_bsdf", {"color": sock("Color"), "roughness": sock("Roughness"),
                                                        "normal": sock("Normal"), "energy_compensation": val(True)})
     return Expansion([bsdf, Part("", "ND_surface", {"bsdf": part("bsdf")})], {"BSDF": ("", "out")})
-
-
-def _normal_map(node: GNode) -> Expansion | None:
-    if node.props.get("space", "TANGENT") != "TANGENT" or node.props.get("uv_map"):
-        return None
-    warnings = [] if not linked(node, "Strength") and value_of(node, "Strength", 1.0) == 1.0 else [
-        "Normal Map: Blender blends the normal by Strength, MaterialX scales its x and y (equal at Strength 1)"]
-    return _one("ND_normalmap_float", {"in": sock("Color"), "scale": sock("Strength")}, {"Normal": "out"}, warnings)
 
 
 def _bump(node: GNode) -> Expansion | None:
@@ -478,13 +409,12 @@ SPECIAL: dict[str, Callable[[GNode], Expansion | None]] = {
     "ShaderNodeSeparateColor": _separate_color, "ShaderNodeCombineColor": _combine_color,
     "ShaderNodeRGB": _constant, "ShaderNodeValue": _constant, "ShaderNodeInvert": _invert,
     "ShaderNodeGamma": _gamma, "ShaderNodeRGBToBW": _rgb_to_bw, "ShaderNodeEmission": _emission,
-    "ShaderNodeMixShader": _mix_shader, "ShaderNodeTexCoord": _texcoord, "ShaderNodeUVMap": _uv_map,
-    "ShaderNodeNormalMap": _normal_map, "ShaderNodeTexImage": _image,
-    "ShaderNodeBump": _bump, "ShaderNodeDisplacement": _displacement, "ShaderNodeVertexColor": _vertex_color,
-    "ShaderNodeNewGeometry": _geometry, "ShaderNodeVectorTransform": _vector_transform,
+    "ShaderNodeMixShader": _mix_shader, "ShaderNodeTexImage": _image,
+    "ShaderNodeBump": _bump, "ShaderNodeDisplacement": _displacement, "ShaderNodeVectorTransform": _vector_transform,
     "ShaderNodeBsdfDiffuse": _diffuse,
 }
 # Native nodes known to have no MaterialX equivalent, and why (the report names them).
 NO_EQUIVALENT = {
     "ShaderNodeAddShader": "MaterialX has no add for surface shaders (only for BSDFs and EDFs)",
 }
+

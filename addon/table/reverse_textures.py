@@ -29,12 +29,14 @@ import struct
 
 from ...mtlx_core.noise import hash_int
 from ..exp.records import GNode
+from . import reverse_nodes2, reverse_textures2
 from .reverse_graph import Graph
 from .reverse_nodes import Expansion, Feed, linked, sock, val, value_of
 
 DISTORTION_BOUND = 2e-3  # Noise Texture with Distortion: measured max 9e-4 (2D, 1.5), 4.8e-4 (3D, 0.8)
 PROPS_READ = frozenset({"noise_dimensions", "noise_type", "normalize", "gradient_type", "wave_type",
-                        "bands_direction", "rings_direction", "wave_profile", "turbulence_depth"})
+                        "bands_direction", "rings_direction", "wave_profile", "turbulence_depth"}
+                       ) | reverse_nodes2.PROPS_READ | reverse_textures2.PROPS_READ
 
 
 def _fac_and_color(g: Graph, node: GNode, fac: Feed) -> Expansion:
@@ -385,4 +387,6 @@ SPECIAL = {
     "ShaderNodeTexNoise": noise, "ShaderNodeTexChecker": checker, "ShaderNodeTexGradient": gradient,
     "ShaderNodeTexWave": wave, "ShaderNodeTexMagic": magic,
     "ShaderNodeFresnel": fresnel, "ShaderNodeLayerWeight": layer_weight,
+    **reverse_textures2.SPECIAL,  # Brick, Voronoi
+    **reverse_nodes2.SPECIAL,  # the geometry rows: graphs of stdlib nodes too, found through this table
 }

@@ -1,7 +1,8 @@
 """Blender's own nodes out to MaterialX: one group holding every node and mode the new reverse mappings cover
 (Mix blends, Bright/Contrast, Hue/Saturation/Value, Separate/Combine HSL, Map Range stepped/smootherstep,
 Gradient, Checker, Noise (with distortion: approximate, APPROXIMATE), Wave, Magic, Color Ramp in every
-interpolation, RGB / Vector / Float Curves, the Math and Vector Math operations of reverse_math.py), each
+interpolation, RGB / Vector / Float Curves, the Math and Vector Math operations of reverse_math.py, Brick and
+Voronoi (reverse_textures2.py; the Brick tint and Voronoi within their stated bounds, APPROXIMATE)), each
 feeding a group output from the plane's UV. Cycles renders each output of the original on the exact-colour plane;
 the exported document, evaluated by the core at each pixel's UV, gives the same colour within 1e-4 at every
 pixel. Fresnel and Layer Weight (view-dependent, which the core doesn't evaluate) come back through our import
@@ -18,8 +19,10 @@ from tests.bpy.harness import reset_blender
 
 pytestmark = pytest.mark.bpy
 EXACT = 1e-4
-# The rows that are not exact, with their stated bounds (reverse_textures.DISTORTION_BOUND)
-APPROXIMATE = {"noise_3D_2_0.8": 2e-3, "noise_2D_1_1.5": 2e-3}
+# The rows that are not exact, with their stated bounds (reverse_textures.DISTORTION_BOUND, the Brick tint's
+# |Color 2 - Color 1| and reverse_textures2.VORONOI_BOUND)
+APPROXIMATE = {"noise_3D_2_0.8": 2e-3, "noise_2D_1_1.5": 2e-3, "brick_tinted": 0.6, "voronoi_3D_F1": 1.0,
+               "voronoi_2D_F2": 1.0, "voronoi_3D_color": 1.0}
 SIZE = 8
 def _new(tree, idname, **props):
     node = tree.nodes.new(idname)
@@ -144,7 +147,31 @@ def _build(group, uv):
     t.links.new(wide.outputs[0], fcurve.inputs["Value"])
     out["float_curve"] = fcurve.outputs[0]
     _build_math(t, uv, sep, out)
+    _build_cells(t, uv, out)
     return out
+
+
+def _build_cells(t, uv, out):
+    """Brick (the mortar mask; squash and offset rows with a saturated tint: exact; the default tint: within
+    |Color 2 - Color 1|) and Voronoi (F1 3D, F2 2D, the cell colour: within VORONOI_BOUND)."""
+    for name, props, values, output in (
+            ("brick_fac", {}, {"Mortar Smooth": 0.4, "Mortar Size": 0.06}, "Fac"),
+            ("brick_rows", {"squash": 0.6, "squash_frequency": 3, "offset": 0.3, "offset_frequency": 2},
+             {"Mortar Smooth": 0.4, "Mortar Size": 0.05, "Bias": 1.0}, "Color"),
+            ("brick_tinted", {}, {}, "Color")):
+        b = _new(t, "ShaderNodeTexBrick", **props)
+        b.inputs["Scale"].default_value = 4.3
+        for k, v in values.items():
+            b.inputs[k].default_value = v
+        t.links.new(uv, b.inputs["Vector"])
+        out[name] = b.outputs[output]
+    for name, props, output in (("voronoi_3D_F1", {}, "Distance"),
+                                ("voronoi_2D_F2", {"voronoi_dimensions": "2D", "feature": "F2"}, "Distance"),
+                                ("voronoi_3D_color", {}, "Color")):
+        v = _new(t, "ShaderNodeTexVoronoi", **props)
+        v.inputs["Scale"].default_value = 4.3
+        t.links.new(uv, v.inputs["Vector"])
+        out[name] = v.outputs[output]
 
 
 def _build_math(t, uv, sep, out):
@@ -267,3 +294,115 @@ def test_fresnel_and_layer_weight_round_trip(tmp_path):
         worst[name] = max(abs(a - b) for a, b in zip(pixels, after, strict=True))
     print({k: f"{v:.2e}" for k, v in worst.items()})
     assert {k: v for k, v in worst.items() if v > EXACT} == {}
+
+
+def _show(t, socket):
+    """A vector as a colour: v * 0.5 + 0.5 (normals and directions span [-1, 1])."""
+    shown = _new(t, "ShaderNodeVectorMath", operation="MULTIPLY_ADD")
+    t.links.new(socket, shown.inputs[0])
+    shown.inputs[1].default_value, shown.inputs[2].default_value = (0.5, 0.5, 0.5), (0.5, 0.5, 0.5)
+    return shown.outputs[0]
+
+
+def test_geometry_rows_round_trip(tmp_path):
+    """Normal Map in tangent, object, world and Blender-world space (Strength 1 and 0.6), Texture Coordinate
+    Reflection, Geometry True Normal and Object Info Location, on a colour tilting across the plane: exported,
+    imported again, and rendered by Cycles within 1e-4 of the original at every pixel (the core doesn't evaluate
+    normals or the view)."""
+    import bpy
+    from mtlx_bridge.addon.context import ExportOptions
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.addon.tools.preview import render_group_output
+
+    reset_blender()
+    group = bpy.data.node_groups.new("geometry_rows", "ShaderNodeTree")
+    t = group
+    coords = t.nodes.new("ShaderNodeTexCoord")
+    gout = t.nodes.new("NodeGroupOutput")
+    tilt = _new(t, "ShaderNodeVectorMath", operation="MULTIPLY_ADD")  # a normal-map colour around (0.5, 0.5, 1)
+    tilt.inputs[1].default_value, tilt.inputs[2].default_value = (0.6, -0.4, 0.0), (0.2, 0.7, 0.9)
+    t.links.new(coords.outputs["UV"], tilt.inputs[0])
+    outputs = {}
+    for space, strength in (("TANGENT", 1.0), ("TANGENT", 0.6), ("OBJECT", 1.0), ("WORLD", 0.6),
+                            ("BLENDER_WORLD", 1.0)):
+        nm = _new(t, "ShaderNodeNormalMap", space=space)
+        nm.inputs["Strength"].default_value = strength
+        t.links.new(tilt.outputs[0], nm.inputs["Color"])
+        outputs[f"normal_map_{space.lower()}_{strength:g}"] = _show(t, nm.outputs["Normal"])
+    outputs["reflection"] = _show(t, coords.outputs["Reflection"])
+    geo = t.nodes.new("ShaderNodeNewGeometry")
+    outputs["true_normal"] = _show(t, geo.outputs["True Normal"])
+    info = t.nodes.new("ShaderNodeObjectInfo")
+    outputs["location"] = _show(t, info.outputs["Location"])
+    for name, socket in outputs.items():
+        group.interface.new_socket(name, in_out="OUTPUT", socket_type="NodeSocketColor")
+        group.links.new(socket, gout.inputs[name])
+    before = {name: render_group_output(group, name, size=SIZE).pixels for name in outputs}
+    path = tmp_path / "geometry.mtlx"
+    report = export_materialx(path, (), [group], ExportOptions())
+    assert report.unsupported == [], report.as_dict()
+    reset_blender()
+    again, result = import_materialx(str(path))
+    assert result is not None, again.errors
+    worst = {}
+    for name, pixels in before.items():
+        after = render_group_output(result.groups["geometry_rows"], name, size=SIZE).pixels
+        worst[name] = max(abs(a - b) for a, b in zip(pixels, after, strict=True))
+    print({k: f"{v:.2e}" for k, v in worst.items()})
+    # tangent space at Strength 0.6: measured 6.6e-3 (reverse_nodes2.TANGENT_STRENGTH_BOUND)
+    bounds = {"normal_map_tangent_0.6": 1e-2}
+    assert {k: v for k, v in worst.items() if v > bounds.get(k, EXACT)} == {}
+
+
+def test_attributes_displacement_and_lost_outputs(tmp_path):
+    """The written document: Attribute and Color Attribute read their named geometric properties by each
+    output's type (Alpha the 4th channel); Vector Displacement writes (Vector - Midlevel) and Scale, evaluated by
+    the core at every pixel's UV; Generated, Geometry Tangent, White Noise and a view-layer Attribute are lost,
+    each named with its reason."""
+    import bpy
+    from mtlx_bridge.addon.blender.compat import material_tree
+    from mtlx_bridge.addon.context import ExportOptions
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
+    from mtlx_bridge.mtlx_core.evaluate import Evaluator
+    from mtlx_bridge.mtlx_core.library import load_library
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    reset_blender()
+    mat = bpy.data.materials.new("attrs")
+    t = material_tree(mat)
+    t.nodes.clear()
+    out = t.nodes.new("ShaderNodeOutputMaterial")
+    bsdf = t.nodes.new("ShaderNodeBsdfPrincipled")
+    t.links.new(bsdf.outputs[0], out.inputs["Surface"])
+    attr = _new(t, "ShaderNodeAttribute", attribute_name="wetness")
+    t.links.new(attr.outputs["Fac"], bsdf.inputs["Roughness"])
+    t.links.new(attr.outputs["Alpha"], bsdf.inputs["Alpha"])
+    colour = _new(t, "ShaderNodeVertexColor", layer_name="dirt")
+    t.links.new(colour.outputs["Color"], bsdf.inputs["Base Color"])
+    coords = t.nodes.new("ShaderNodeTexCoord")
+    disp = _new(t, "ShaderNodeVectorDisplacement")
+    disp.inputs["Midlevel"].default_value, disp.inputs["Scale"].default_value = 0.25, 0.3
+    t.links.new(coords.outputs["UV"], disp.inputs["Vector"])
+    t.links.new(disp.outputs[0], out.inputs["Displacement"])
+    lost = {"Generated": t.nodes.new("ShaderNodeTexCoord").outputs["Generated"],
+            "Tangent": t.nodes.new("ShaderNodeNewGeometry").outputs["Tangent"],
+            "White": t.nodes.new("ShaderNodeTexWhiteNoise").outputs["Value"],
+            "layer": _new(t, "ShaderNodeAttribute", attribute_type="VIEW_LAYER", attribute_name="x").outputs["Fac"]}
+    for target, socket in zip(("Coat Weight", "Sheen Weight", "Metallic", "Transmission Weight"), lost.values(),
+                              strict=True):
+        t.links.new(socket, bsdf.inputs[target])
+    path = tmp_path / "attrs.mtlx"
+    report = export_materialx(path, [mat], (), ExportOptions())
+    text = "\n".join(report.warnings)
+    for reason in ("bounding box", "around the object's Z axis", "float bits of the point", "view layer attribute"):
+        assert reason in text, text
+    doc = read_file(path)
+    reads = {(el.type, el.input("geomprop").value) for el in doc.walk() if getattr(el, "tag", "") == "geompropvalue"}
+    assert reads == {("float", "wetness"), ("color4", "wetness"), ("color3", "dirt")}, reads
+    shader = next(el for el in doc.walk() if getattr(el, "tag", "") == "displacement")
+    assert float(shader.input("scale").value) == pytest.approx(0.3)
+    ev = Evaluator(doc, load_library())
+    for u, v in ((0.1, 0.2), (0.7, 0.4), (0.95, 0.9)):
+        got = ev.evaluate_path(f"{shader.name}/displacement", at=(u, v)).value
+        assert max(abs(a - b) for a, b in zip(got, (u - 0.25, v - 0.25, -0.25), strict=True)) < EXACT
