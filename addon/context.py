@@ -114,6 +114,10 @@ class ExportOptions:
     search_paths: tuple[str, ...] = ()
     texture_paths: str = "relative"  # "relative" to the exported file, or "absolute"
     backup: bool = False
+    # Bake what MaterialX can't express (exp/bake.py) to images beside the document, instead of losing it.
+    bake: bool = False
+    bake_size: int = 1024  # width and height of each baked image, in texels
+    bake_samples: int = 0  # Cycles samples per texel; 0: one (exact for deterministic nodes), 64 with AO or Bevel
 
 
 @dataclass
@@ -125,11 +129,13 @@ class ExportReport:
     warnings: list[str] = field(default_factory=list)
     errors: list[str] = field(default_factory=list)
     info: list[str] = field(default_factory=list)  # what export changed on purpose (file names rebased)
+    # One per baked output (the bake option): material, node (its use's path), output, file, object, uv_map.
+    baked: list[dict[str, str]] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {"file": self.file, "nodegraphs": self.nodegraphs, "materials": self.materials,
                 "unsupported": self.unsupported, "warnings": self.warnings, "errors": self.errors,
-                "info": self.info}
+                "info": self.info, "baked": self.baked}
 
 
 @dataclass

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
 
@@ -46,6 +46,12 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
                          description="Keep the file being replaced as <file>.bak")
     node_group: StringProperty(name="Node Group", default="",  # type: ignore[valid-type]
                                description="The group to export with Selected Node Group (default: the active one)")
+    bake: BoolProperty(name="Bake Unexportable Nodes", default=False,  # type: ignore[valid-type]
+                       description="Bake nodes with no MaterialX equivalent (Light Path, AO, Bevel, Script, ...) with "
+                                   "Cycles over the object's UV map to EXR images beside the file, read by image "
+                                   "nodes in their place")
+    bake_size: IntProperty(name="Bake Size", default=1024, min=1, max=16384,  # type: ignore[valid-type]
+                           subtype="PIXEL", description="Width and height of each baked image")
 
     def invoke(self, context, event):
         from .preferences import export_defaults
@@ -90,6 +96,8 @@ class EXPORT_SCENE_OT_materialx(bpy.types.Operator, ExportHelper):  # noqa: N801
         for line in report.info[:5]:  # what export changed on purpose, e.g. file names rebased to the new folder
             self.report({"INFO"}, line)
         summary = f"Exported {len(report.materials)} material(s), {len(report.nodegraphs)} nodegraph(s)"
+        if report.baked:
+            summary += f"; {len(report.baked)} output(s) baked to images beside the file"
         if report.unsupported:
             names = ", ".join(item["name"] for item in report.unsupported[:5])
             summary += f"; {len(report.unsupported)} unsupported node(s) left out: {names}"

@@ -1,6 +1,7 @@
 """The export pipeline: the passes (passes.unmap_trees: gather -> expand_natives -> unmap) -> rebase_filenames
 (the document's relative file names, for the export's folder: rebase.py) -> optional flatten -> finish_filenames
--> atomic write.
+-> atomic write. With the ``bake`` option the passes are bake_cycles.bake_passes: what MaterialX can't express is
+baked with Cycles to images beside the document between gather and the natives pass (exp/bake.py).
 
 An import records its source document in a text datablock (``<file> (MaterialX source)``) and names it on every
 material and node group it made. Exporting those starts from that document, so what Blender doesn't hold (node
@@ -75,7 +76,12 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     options = options or ExportOptions()
     ctx = ExportContext(str(path), options, load_library(options.search_paths))
     report = ctx.report
-    passes = unmap_trees(ctx, materials, node_groups)
+    if options.bake:
+        from .bake_cycles import bake_passes
+
+        passes = bake_passes(ctx, list(materials), list(node_groups))
+    else:
+        passes = unmap_trees(ctx, materials, node_groups)
     trees, unmapper, natives = passes.trees, passes.unmapper, passes.natives
     doc = _base_document([*materials, *node_groups], source)
     scratch = Document()

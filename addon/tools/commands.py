@@ -43,6 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--flatten", action="store_true", help="no nested nodegraphs, for tools that can't read them")
     p.add_argument("--surface", choices=("open_pbr", "standard"), default="open_pbr",
                    help="what a Principled BSDF becomes (default open_pbr)")
+    p.add_argument("--bake", action="store_true",
+                   help="bake what MaterialX can't express (Light Path, AO, Bevel, Script, ...) with Cycles over the "
+                        "object's UV map to EXR images beside OUT.mtlx, read by image nodes in their place")
+    p.add_argument("--bake-size", type=_positive, default=1024, metavar="N",
+                   help="with --bake: each image is N x N texels (default 1024)")
 
     p = sub.add_parser("roundtrip", help="import, export, re-import, render both and compare")
     p.add_argument("file", metavar="FILE.mtlx")
@@ -57,6 +62,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_library_parsers(sub)
     return parser
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of texels of at least 1, got '{text}'")
+    return value
 
 
 def _library(args: argparse.Namespace) -> int:
@@ -196,7 +211,8 @@ def _export(args: argparse.Namespace) -> int:
               "node group (name one with --material or --node-group); nothing written", file=sys.stderr)
         return EXIT_ERRORS
     report = export_materialx(args.output, materials, groups,
-                              ExportOptions(surface=args.surface, flatten=args.flatten))
+                              ExportOptions(surface=args.surface, flatten=args.flatten, bake=args.bake,
+                                            bake_size=args.bake_size))
     for line in report.info:
         print(f"info: {line}")
     for line in report.warnings:
@@ -205,6 +221,8 @@ def _export(args: argparse.Namespace) -> int:
         print(line, file=sys.stderr)
     for item in report.unsupported:
         print(f"unsupported: {item['bl_idname']} ({item['name']})", file=sys.stderr)
+    for item in report.baked:
+        print(f"baked: {item['node']} ({item['output']}) -> {item['file']}")
     print(f"wrote {Path(args.output).resolve()}")
     if not report.materials and not report.nodegraphs and not any(g.get("mtlx_document") for g in groups):
         print(f"{args.blend}: error: nothing was exported: none of the chosen materials or node groups could be "
