@@ -15,7 +15,9 @@ comparison tolerance is 1e-3 (relative to the value above 1).
 
 Which graphs: every value-typed library nodedef whose import has no placeholder (one-node documents from
 fidelity.nodedef_document), then every value output of the nested samples' top-level nodegraphs. ``--subset``
-takes the samples plus one or two nodedefs of a dozen families, for the CI test.
+takes the samples plus one or two nodedefs of a dozen families, for the CI test. The core evaluates image
+lookups too (mtlx_core/image_eval.py), so the image sample and the image nodedefs get an ``eevee_vs_eval``; why
+Eevee's Linear image filtering differs here is in fidelity/known_differences.md §5.
 
 DIR/report.json::
 
@@ -335,7 +337,8 @@ def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str]) -> d
             "compared": len(compared),
             "agree": sum(1 for c in compared if c.result["agrees"]),
             "samples": len(samples),
-            "samples_within_eval": sum(1 for c in samples if (c.result.get("eevee_vs_eval") or np.inf) <= TOLERANCE),
+            "samples_within_eval": _within(samples, "eevee_vs_eval"),
+            "samples_cycles_within_eval": _within(samples, "cycles_vs_eval"),
             "tolerance": TOLERANCE,
             "tiles": tiles, "tile_px": tile_px,
             "materials": timing["materials"],
@@ -346,6 +349,11 @@ def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str]) -> d
     }
     (out / "report.json").write_text(json.dumps(report, indent=1, sort_keys=True))
     return report
+
+
+def _within(cases: list[Case], key: str) -> int:
+    """How many cases have ``key`` measured and within the tolerance (0 counts: `or` would drop it)."""
+    return sum(1 for c in cases if c.result.get(key) is not None and c.result[key] <= TOLERANCE)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -359,12 +367,14 @@ def main(argv: list[str] | None = None) -> int:
     report = run(args.out, args.subset, args.tiles, args.tile_px, [n for n in args.only.split(",") if n])
     s = report["summary"]
     print(f"eevee: {s['agree']}/{s['compared']} nodedefs within {TOLERANCE} of Cycles; samples within eval: "
-          f"{s['samples_within_eval']}/{s['samples']}; {s['materials']} mosaics, Eevee {s['eevee_seconds']} s, "
+          f"{s['samples_within_eval']}/{s['samples']} (Cycles {s['samples_cycles_within_eval']}/{s['samples']}); "
+          f"{s['materials']} mosaics, Eevee {s['eevee_seconds']} s, "
           f"Cycles {s['cycles_seconds']} s, total {s['seconds']} s")
     worst = sorted(((k, v) for k, v in {**report["samples"], **report["nodedefs"]}.items() if not v["agrees"]),
                    key=lambda kv: -kv[1]["eevee_vs_cycles"])
     for key, value in worst[:20]:
-        print(f"  {key}: eevee_vs_cycles {value['eevee_vs_cycles']:.3g}, eevee_vs_eval {value['eevee_vs_eval']}")
+        print(f"  {key}: eevee_vs_cycles {value['eevee_vs_cycles']:.3g}, eevee_vs_eval {value['eevee_vs_eval']}, "
+              f"cycles_vs_eval {value['cycles_vs_eval']}")
     return 0
 
 

@@ -33,8 +33,11 @@ on the ``mtlx_core.evaluate`` logger). ``target_colorspace`` and ``target_units`
 
 Numbers: values are computed in Python floats (float64), while MaterialX targets compute in float32, so results
 may differ from a renderer's in the 7th significant digit (the noises compute in float32, as MaterialX does:
-mtlx_core/noise.py). Texture, flake noise, frame/time and derivative-based nodes are not constant-evaluable and
-raise MtlxEvalError naming the blocking node.
+mtlx_core/noise.py). ``image`` nodes read their file at the surface point (image_eval.py: PNG, MaterialX's texel
+convention, address modes and filters, the file's colour space; a missing or undecodable file raises
+MtlxImageError naming the file and the node); ``tiledimage`` and the other wrappers go through their library
+graphs around it. Flake noise, frame/time and derivative-based nodes are not constant-evaluable and raise
+MtlxEvalError naming the blocking node.
 """
 
 from __future__ import annotations
@@ -43,12 +46,13 @@ import logging
 from collections.abc import Generator, Mapping
 from dataclasses import dataclass
 
-from .colorspace import ColorManager
+from .colorspace import ColorManager, MtlxColorSpaceError, convert_color
 from .errors import Issue, MtlxError, MtlxEvalError, MtlxUsageError, Severity
 from .evaluate_ops import OPS, SELECTORS, Args, OpError
+from .image_eval import ImageFileError, MtlxImageError, file_name, image_lookup
 from .library import Library
 from .model import Document, Element, Node, NodeDef, NodeGraph, Output, Port
-from .resolve import Resolver
+from .resolve import Resolver, resolved_filename
 from .units import UnitManager
 from .values import CLOSURE_TYPES, VECTOR_SIZES, Value, parse_value
 
@@ -69,7 +73,7 @@ _GEOMETRIC = frozenset(_GEOMPROP_VALUES) | {"geompropvalue", "geompropvalueunifo
 
 # Categories that can't be computed as a constant, with the reason the error gives.
 NOT_CONSTANT: dict[str, str] = {
-    **dict.fromkeys(("image", "tiledimage", "latlongimage", "triplanarprojection", "hextiledimage",
+    **dict.fromkeys(("tiledimage", "latlongimage", "triplanarprojection", "hextiledimage",
                      "hextilednormalmap"), "reads a texture file"),
     **dict.fromkeys(("flake2d", "flake3d"), "is a flake noise, which the core doesn't model"),
     **dict.fromkeys(("frame", "time"), "depends on the host application's frame and time"),
@@ -269,7 +273,13 @@ class Evaluator:
 
     def _managed(self, result: Result, holder: Element, reader: Element, frame: _Frame | None) -> Result:
         """A value written on an input, colour-managed and unit-converted (``holder`` has the value; ``reader`` is
-        the input that reads it, the same one or an input whose ``interfacename`` led there)."""
+        the input that reads it, the same one or an input whose ``interfacename`` led there). A filename keeps
+        its holder's fileprefix, folder and colour space for the image lookup (image_eval.FileName)."""
+        if result.type == "filename" and result.value:
+            written = str(result.value)
+            prefixed = resolved_filename(holder) if isinstance(holder, Port) else written
+            return Result("filename", file_name(written, prefixed or written, holder.source_file,
+                                                self.colors.source_space(holder)))
         value, why = self.colors.manage(result.value, result.type, holder)
         if why is not None:
             self._warn(holder, frame, why, "colorspace-unsupported")
@@ -343,7 +353,7 @@ class Evaluator:
         if category in NOT_CONSTANT:
             raise self._error(node, frame, f"not constant-evaluable: {category} node '{node.name}' "
                               f"{NOT_CONSTANT[category]}")
-        op = OPS.get(category)
+        op = self._image_op(node, frame) if category == "image" else OPS.get(category)
         if op is None and category not in SELECTORS:
             why = "no matching nodedef and no operator" if nd is None else "no implementation graph and no operator"
             raise self._error(node, frame, f"not constant-evaluable: {category} node '{node.name}' has {why}")
@@ -400,9 +410,27 @@ class Evaluator:
         return self._default(nd_default, node, frame) if nd_default is not None else Result(out_type,
                                                                                              _zero(out_type))
 
+    def _image_op(self, node: Node, frame: _Frame | None):
+        """The image lookup (image_eval.py), converting colours from the file's space into the target one."""
+
+        def convert(value: Value, type_name: str, space: str) -> Value:
+            if not self.colors.enabled:
+                return value
+            try:
+                return convert_color(value, space, self.colors.target, self.library)
+            except MtlxColorSpaceError as exc:
+                self._warn(node, frame, f"{exc.message}; the image's values are used as read",
+                           "colorspace-unsupported")
+                return value
+
+        return lambda args: image_lookup(args.values, args.out, convert)
+
     def _call(self, node: Node, frame: _Frame | None, fn):
         try:
             return fn()
+        except ImageFileError as exc:
+            located = self._error(node, frame, f"image node '{node.name}': {exc}")
+            raise MtlxImageError(located.message, located.file, located.line, located.name_path) from None
         except OpError as exc:
             raise self._error(node, frame, f"{node.category} node '{node.name}': {exc}") from None
         except (ArithmeticError, ValueError, TypeError, LookupError) as exc:

@@ -16,8 +16,11 @@ from .harness import ROOT
 
 pytestmark = pytest.mark.slow
 
-# Measured differences, recorded in fidelity/known_differences.md ("Eevee"): Eevee's Linear filtering of a
-# small 8-bit texture differs from Cycles' (max 0.19 on the 4 x 4 checker, at any render size; Closest agrees).
+# Measured differences, recorded in fidelity/known_differences.md §5: Eevee's Linear image lookups here go
+# through the software OpenGL's anisotropic filter (an elliptical weighted average, about a texel of Gaussian
+# blur even when magnified) and decode sRGB texels before filtering; Cycles and the core filter bilinearly and
+# convert after (0.115 on the image sample). Only Eevee's comparisons are waived for these: the core's
+# evaluation and Cycles' render of them are still checked.
 KNOWN = {"nested_inherited_image.mtlx:textureNG/out"}
 TOLERANCE = 1e-3  # Eevee's film holds half floats (relative above 1)
 
@@ -34,11 +37,13 @@ def report(tmp_path_factory):
 
 def test_samples_render_in_eevee_as_the_core_evaluates(report):
     samples = report["samples"]
-    assert len(samples) >= 5
+    assert len(samples) >= 6 and "nested_inherited_image.mtlx:textureNG/out" in samples
     for key, entry in samples.items():
+        # every sample, the image one included, is evaluated by the core and rendered by Cycles as evaluated
+        assert entry["eevee_vs_eval"] is not None and entry["cycles_vs_eval"] is not None, (key, entry)
+        assert entry["cycles_vs_eval"] <= TOLERANCE, (key, entry)
         if key in KNOWN:
             continue
-        assert entry["eevee_vs_eval"] is not None, (key, entry)
         assert entry["eevee_vs_eval"] <= TOLERANCE, (key, entry)
         assert entry["eevee_vs_cycles"] <= TOLERANCE, (key, entry)
 

@@ -394,9 +394,9 @@ def test_every_stdlib_nodedef_evaluates_or_says_why(stdlib):
             if size and size > 1:
                 assert isinstance(result.value, tuple) and len(result.value) == size, nd.getName()
             evaluated.add(nd.getNodeString())
-    assert {"image", "flake2d", "time"} <= refused
-    assert {"ramp", "ramp4", "checkerboard", "randomcolor", "colorcorrect", "place2d", "switch", "creatematrix",
-            "transformmatrix", "geomcolor", "texcoord", "splitlr"} <= evaluated
+    assert {"flake2d", "time"} <= refused
+    assert {"image", "ramp", "ramp4", "checkerboard", "randomcolor", "colorcorrect", "place2d", "switch",
+            "creatematrix", "transformmatrix", "geomcolor", "texcoord", "splitlr"} <= evaluated
     assert not evaluated & refused  # a category is either modelled or not
 
 
@@ -506,7 +506,7 @@ def test_spatial_nodes_need_a_point(stdlib, body, blocker):
 # -- errors ----------------------------------------------------------------------------------------------------
 def test_image_names_the_blocking_node(library):
     doc = read_file(SAMPLES / "nested_inherited_image.mtlx")
-    with pytest.raises(MtlxEvalError, match="not constant-evaluable") as info:
+    with pytest.raises(MtlxEvalError, match="--at") as info:
         Evaluator(doc, library).evaluate_path("textureNG/out")
     assert info.value.name_path == "textureNG/plainNG/img"
     assert info.value.line == 8 and info.value.file == doc.filename
