@@ -65,12 +65,13 @@ class Baked:
     colorspace: str  # the Blender colour space it is read in: Non-Color for data, the working space for colours
 
 
-def is_lost(node: GNode, library, surface: str) -> bool:
-    """A native node the natives pass can't write: no expansion (the same test natives.expand_natives makes)."""
-    return _is_native(node) and expansion(node, library, surface) is None
+def is_lost(node: GNode, tree: GTree, library, surface: str) -> bool:
+    """A native node the natives pass can't write: no expansion (the same test natives.expand_natives makes; the
+    tree types a shader node's closure)."""
+    return _is_native(node) and expansion(node, library, surface, tree) is None
 
 
-def find_targets(trees: Trees, material: str, lost: Callable[[GNode], bool], nested: Callable[[GNode], bool]
+def find_targets(trees: Trees, material: str, lost: Callable[[GNode, GTree], bool], nested: Callable[[GNode], bool]
                  ) -> tuple[list[Target], list[str]]:
     """The lost outputs the material's output reads, and a warning for each lost output that can't be baked.
 
@@ -91,7 +92,7 @@ def find_targets(trees: Trees, material: str, lost: Callable[[GNode], bool], nes
         # A group node's outputs lead to different nodes inside, a lost node's outputs are baked one by one.
         lost_here = verdicts.get(id(node))
         if lost_here is None:
-            lost_here = verdicts[id(node)] = lost(node)
+            lost_here = verdicts[id(node)] = lost(node, trees[key])
         per_output = lost_here or node.bl_idname in ("ShaderNodeGroup", GROUP_IN)
         mark = (frames, key, name, ident if per_output else "")
         if mark in seen:
@@ -155,7 +156,7 @@ def output_name(trees: Trees, target: Target) -> str:
     return out.name if out is not None else target.socket
 
 
-def standalone_lines(trees: Trees, groups: Iterable[str], lost: Callable[[GNode], bool],
+def standalone_lines(trees: Trees, groups: Iterable[str], lost: Callable[[GNode, GTree], bool],
                      nested: Callable[[GNode], bool]) -> list[str]:
     """A warning for each node group exported on its own that holds lost nodes (in it or a group nested in it):
     they stay lost there, as there is no object to bake over."""
@@ -170,7 +171,7 @@ def standalone_lines(trees: Trees, groups: Iterable[str], lost: Callable[[GNode]
             for n in trees[key].nodes:
                 if nested(n):
                     work.append(n.group)
-                elif lost(n):
+                elif lost(n, trees[key]):
                     found.append(f"'{trees[key].name}/{n.name}'")
         if found:
             lines.append(f"node group '{root}' exported on its own keeps {', '.join(found)} lost: a bake needs a "

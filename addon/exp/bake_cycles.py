@@ -64,8 +64,8 @@ def bake_passes(ctx: ExportContext, materials: Sequence, node_groups: Sequence) 
     trees = gather(tuple(materials), tuple(node_groups), selecting_props(library))
     nested = Unmapper(trees, library).is_nested_graph
 
-    def lost(node) -> bool:
-        return is_lost(node, library, options.surface)
+    def lost(node, tree) -> bool:
+        return is_lost(node, tree, library, options.surface)
 
     baked: list[Baked] = []
     how: dict[str, str] = {}  # material -> how its bakes were made, for the warnings

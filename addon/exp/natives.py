@@ -93,7 +93,7 @@ def _expand_tree(tree: GTree, library: Library, surface: str, done: NativeExport
             nodes.append(node)
             continue
         where = f"{tree.name}/{node.name}"
-        exp = expansion(node, library, surface)
+        exp = expansion(node, library, surface, tree)
         if exp is None:
             reason = (NO_EQUIVALENT.get(node.bl_idname) or LOST.get(node.bl_idname) or lost_reason(node)
                       or "no exact MaterialX equivalent")

@@ -5,8 +5,8 @@ matches the recipes whose properties it has, whose fixed socket values it has, a
 linked sockets out; the nodedef whose port types best fit its sockets wins. Nodes the table can't read back
 (reverse_nodes.SPECIAL; below: the Principled BSDF, Material Output, Math comparisons, rounding, logarithms and
 clamps, Vector Math Scale and Multiply Add, Mapping and Vector Rotate; reverse_math.py: the other Math and Vector
-Math operations) have their own expansions into
-standard-library nodes.
+Math operations; reverse_shaders.py: the BSDFs, Emission and the Add / Mix Shader, typed as closures by the
+tree they are in) have their own expansions into standard-library (and pbrlib) nodes.
 
 ``expansion`` gives all the nodes a native node is, which the export passes (exp/passes.py, for export and
 publish alike) write with ``record``; ``reverse_node`` one record (like the importer's ``mtlx_*`` properties)
@@ -26,7 +26,7 @@ from collections.abc import Callable
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Input, Node, NodeDef
 from ...mtlx_core.values import CLOSURE_TYPES, Value, format_value, parse_value, values_equal
-from ..exp.records import GNode, GSocket, Record, SocketValue
+from ..exp.records import GNode, GSocket, GTree, Record, SocketValue
 from . import reverse_color, reverse_textures
 from . import surfaces as sf
 from .recipe import Recipe, port_types
@@ -45,6 +45,7 @@ from .reverse_nodes import (
     val,
     value_of,
 )
+from .reverse_shaders import SHADER_NODES, shader_expansion
 from .types import MTLX_TYPE_OF_SOCKET, from_socket_value, is_property_only
 
 # The native nodes whose mappings are whole graphs (reverse_color.py, reverse_textures.py), beside SPECIAL.
@@ -256,6 +257,9 @@ _LINKS: dict[str, dict[str, tuple[tuple[str, ...], str | float | None]]] = {
         "Thin Film IOR": (("thin_film_ior",), ""), "Emission Color": (("emission_color",), ""),
         "Emission Strength": (("emission_luminance",), ""), "Alpha": (("geometry_opacity",), ""),
         "Normal": (("geometry_normal",), ""), "Tangent": (("geometry_tangent",), ""),
+        "Thin Wall": (("geometry_thin_walled",), ""),
+        "Transmission Dispersion Scale": (("transmission_dispersion_scale",), ""),
+        "Transmission Dispersion Abbe Number": (("transmission_dispersion_abbe_number",), ""),
     },
     "standard_surface": {
         "Base Color": (_BASE, ""), "Metallic": (("metalness",), ""), "Diffuse Roughness": ((), None),
@@ -273,7 +277,7 @@ _LINKS: dict[str, dict[str, tuple[tuple[str, ...], str | float | None]]] = {
         "Thin Film Thickness": (("thin_film_thickness",), ""), "Thin Film IOR": (("thin_film_IOR",), ""),
         "Emission Color": (("emission_color",), ""), "Emission Strength": (("emission",), ""),
         "Alpha": (("opacity",), "ND_convert_float_color3"), "Normal": (("normal",), ""),
-        "Tangent": (("tangent",), ""),
+        "Tangent": (("tangent",), ""), "Thin Wall": (("thin_walled",), ""),
     },
 }
 SURFACES = {"open_pbr": "open_pbr_surface", "standard": "standard_surface"}
@@ -379,8 +383,13 @@ def _near(a: SocketValue | Value, b: SocketValue | Value) -> bool:
 
 
 # -- the way in: one node -> an expansion ---------------------------------------------------------------------
-def expansion(node: GNode, library: Library, surface: str = "open_pbr") -> Expansion | None:
-    """The MaterialX nodes a native Blender node is, or None when it has no exact equivalent."""
+def expansion(node: GNode, library: Library, surface: str = "open_pbr", tree: GTree | None = None
+              ) -> Expansion | None:
+    """The MaterialX nodes a native Blender node is, or None when it has no exact equivalent. ``tree``, the
+    node's gathered tree, types the shader nodes' closures (reverse_shaders.py): without it they are all
+    surface shaders."""
+    if node.bl_idname in SHADER_NODES:
+        return shader_expansion(node, tree)
     if node.bl_idname == "ShaderNodeBsdfPrincipled":
         return principled_expansion(node, library, surface)
     if node.bl_idname == "ShaderNodeOutputMaterial":

@@ -283,6 +283,7 @@ _SS_TARGETS = {
     "Alpha": luminance(I("opacity")),
     "Normal": I("normal"),
     "Tangent": I("tangent"),
+    "Thin Wall": I("thin_walled"),  # Blender 5.3 (older Blenders leave it out)
 }
 
 
@@ -304,7 +305,7 @@ def _ss_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
         "coat_IOR": p["Coat IOR"], "coat_affect_color": 0.0, "coat_affect_roughness": 0.0,
         "thin_film_thickness": p["Thin Film Thickness"], "thin_film_IOR": p["Thin Film IOR"],
         "emission": p["Emission Strength"], "emission_color": _rgb(p["Emission Color"]),
-        "opacity": _grey(p["Alpha"]),
+        "opacity": _grey(p["Alpha"]), "thin_walled": bool(p.get("Thin Wall", False)),
     }
 
 
@@ -344,6 +345,10 @@ _OP_TARGETS = {
     "Alpha": I("geometry_opacity"),
     "Normal": I("geometry_normal"),
     "Tangent": I("geometry_tangent"),
+    # Blender 5.3's Principled took these from OpenPBR, names and meaning (older Blenders leave them out).
+    "Thin Wall": I("geometry_thin_walled"),
+    "Transmission Dispersion Scale": I("transmission_dispersion_scale"),
+    "Transmission Dispersion Abbe Number": I("transmission_dispersion_abbe_number"),
 }
 
 
@@ -367,6 +372,10 @@ def _op_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
         "thin_film_thickness": p["Thin Film Thickness"] / 1000.0, "thin_film_ior": p["Thin Film IOR"],
         "emission_luminance": p["Emission Strength"], "emission_color": _rgb(p["Emission Color"]),
         "geometry_opacity": p["Alpha"],
+        # Blender 5.3's sockets: absent before, where OpenPBR's defaults stand in.
+        "geometry_thin_walled": bool(p.get("Thin Wall", False)),
+        "transmission_dispersion_scale": p.get("Transmission Dispersion Scale", 0.0),
+        "transmission_dispersion_abbe_number": p.get("Transmission Dispersion Abbe Number", 20.0),
     }
 
 
@@ -509,8 +518,7 @@ MODELS: dict[str, SurfaceModel] = {
         dropped={"transmission_depth": "no interior volume on a Principled BSDF",
                  "transmission_scatter": "no interior volume", "transmission_scatter_anisotropy": "no interior volume",
                  "transmission_dispersion": "no dispersion in Principled",
-                 "coat_anisotropy": "Principled's coat is isotropic", "coat_rotation": "isotropic coat",
-                 "thin_walled": "no thin-walled mode in Principled"},
+                 "coat_anisotropy": "Principled's coat is isotropic", "coat_rotation": "isotropic coat"},
         approximations=(*_COMMON, "specular weight scales F0 only (Specular IOR Level = specular/2)",
                         "specular_color tints F0 (and is the metal's F82 tint), not the whole lobe",
                         "Conty-Kulla sheen shown with Blender's microfiber sheen",
@@ -522,9 +530,8 @@ MODELS: dict[str, SurfaceModel] = {
         "open_pbr_surface", _OP_TARGETS, _op_inverse,
         dropped={"transmission_depth": "no interior volume", "transmission_scatter": "no interior volume",
                  "transmission_scatter_anisotropy": "no interior volume",
-                 "transmission_dispersion_scale": "no dispersion", "transmission_dispersion_abbe_number": "ditto",
                  "coat_roughness_anisotropy": "isotropic coat", "coat_darkening": "Cycles always darkens",
-                 "geometry_thin_walled": "no thin-walled mode", "geometry_coat_tangent": "isotropic coat"},
+                 "geometry_coat_tangent": "isotropic coat"},
         approximations=(*_COMMON, "thin film is on or off (thin_film_weight >= 0.5)",
                         "metal F82 tint is specular_color (not times specular_weight)",
                         "anisotropy exact up to 0.9"),

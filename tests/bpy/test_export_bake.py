@@ -346,7 +346,7 @@ def test_the_plan_bakes_the_most_downstream_lost_node_per_use():
     from mtlx_bridge.addon.exp.bake import Baked, find_targets, substitute
 
     trees = _records()
-    targets, unbakeable = find_targets(trees, "M", lambda n: n.bl_idname == "Lost",
+    targets, unbakeable = find_targets(trees, "M", lambda n, _tree: n.bl_idname == "Lost",
                                        lambda n: n.bl_idname == "ShaderNodeGroup")
     assert unbakeable == ["M/Add: its output 'Shader' (shader) is not a colour, vector or float an image can hold; "
                           "not baked"]
@@ -365,7 +365,8 @@ def test_a_group_exported_on_its_own_keeps_its_original():
     from mtlx_bridge.addon.exp.bake import Baked, find_targets, substitute
 
     trees = _records()
-    targets, _ = find_targets(trees, "M", lambda n: n.bl_idname == "Lost", lambda n: n.bl_idname == "ShaderNodeGroup")
+    targets, _ = find_targets(trees, "M", lambda n, _tree: n.bl_idname == "Lost",
+                              lambda n: n.bl_idname == "ShaderNodeGroup")
     substitute(trees, [Baked(targets[0], "/x/a.exr", "Non-Color")], ["material:M", "Grp"])
     assert [n.name for n in trees["Grp"].nodes] == ["Group Output", "L2", "Math", "L1", "L3"]
     assert trees["material:M"].node("G").group != "Grp"

@@ -287,7 +287,10 @@ def _measure(material, node_name: str, socket_ids: list[str], target: str = "bsd
         mat = material.copy()
         tree = mat.node_tree
         instance = tree.nodes[node_name]
-        sock = next(s for s in instance.node_tree.nodes[target].inputs if s.identifier == ident)
+        sock = next((s for s in instance.node_tree.nodes[target].inputs if s.identifier == ident), None)
+        if sock is None:  # a socket this Blender lacks (Thin Wall before 5.3)
+            bpy.data.materials.remove(mat)
+            continue
         if not sock.is_linked:
             value = sock.default_value
             out[ident] = tuple(value)[:3] if hasattr(value, "__len__") else float(value)
@@ -337,6 +340,8 @@ def test_principled_recipe_computes_the_conversion(model, seed):
     assert want, "nothing to compare"
     got = _measure(result.materials["material:M"], "S", sorted(want))
     for ident, value in want.items():
+        if ident not in got:  # a Principled socket this Blender lacks
+            continue
         value = value if isinstance(value, tuple) else (value,)
         shown = got[ident] if isinstance(got[ident], tuple) else (got[ident],)
         if ident in ("Base Color", "Specular Tint", "Coat Tint", "Sheen Tint", "Emission Color"):

@@ -115,8 +115,11 @@ def _principled_sample(rng: random.Random, model: str) -> dict:
          "Coat IOR": u(1.3, 2.0), "Coat Tint": rgb(), "Sheen Weight": u(), "Sheen Roughness": u(),
          "Sheen Tint": rgb(), "Emission Color": rgb(), "Emission Strength": u(0.0, 5.0),
          "Thin Film Thickness": u(100.0, 900.0), "Thin Film IOR": u(1.2, 2.0)}
+    if model in ("standard_surface", "open_pbr_surface"):  # Blender 5.3's sockets these models have
+        p["Thin Wall"] = rng.random() < 0.5
     if model == "open_pbr_surface":  # a coat always roughens OpenPBR's base: keep above that floor
-        p.update({"Coat Roughness": u(0.0, 0.2), "Roughness": u(0.3, 0.8), "Anisotropic": u(0.0, 0.5)})
+        p.update({"Coat Roughness": u(0.0, 0.2), "Roughness": u(0.3, 0.8), "Anisotropic": u(0.0, 0.5),
+                  "Transmission Dispersion Scale": u(), "Transmission Dispersion Abbe Number": u(9.0, 91.0)})
     if model == "gltf_pbr":
         tint = list(rgb())
         tint[rng.randrange(3)] = 1.0  # the inverse folds the weight into sheen_color: tint's max is 1
@@ -151,7 +154,22 @@ def test_forward_of_inverse_is_identity(model):
         back = sf.to_principled(model, {**defaults, **sf.from_principled(model, p)})
         for socket, value in back.items():
             if socket in p:
-                want = p[socket]
+                want = float(p[socket]) if isinstance(p[socket], bool) else p[socket]  # the evaluator's 0/1
                 want = tuple(want) if isinstance(value, tuple) and isinstance(want, tuple) else want
                 ok = _close(value, want, 1e-6) if isinstance(value, tuple) else value == pytest.approx(want, abs=1e-6)
                 assert ok, f"{model} {socket}: {p[socket]} -> {value}"
+
+
+@pytest.mark.parametrize("model", ["standard_surface", "open_pbr_surface"])
+def test_inverse_without_blender_53_sockets_gives_the_defaults(model):
+    """Older Blenders' Principled has no Thin Wall or dispersion: the inverse writes the models' defaults."""
+    sf = _sf()
+    p = _principled_sample(random.Random(7), model)
+    for socket in ("Thin Wall", "Transmission Dispersion Scale", "Transmission Dispersion Abbe Number"):
+        p.pop(socket, None)
+    got = sf.from_principled(model, p)
+    defaults = nodedef_values(_library().nodedefs[MODEL_NODEDEFS[model]])
+    names = ("thin_walled",) if model == "standard_surface" else (
+        "geometry_thin_walled", "transmission_dispersion_scale", "transmission_dispersion_abbe_number")
+    for name in names:
+        assert got[name] == pytest.approx(defaults[name]), name

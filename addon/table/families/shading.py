@@ -28,7 +28,7 @@ from ....mtlx_core.values import Value
 from .. import surfaces as sf
 from ..recipe import Entry, PropValue, Recipe, SocketRef, port_types, register, single
 from ..recipe_builder import RecipeBuilder, input_default
-from ..surfaces import E, Expr, ExprLike, I, clamp, gt, lerp, op, select
+from ..surfaces import E, Expr, ExprLike, I, clamp, gt, lerp, lt, op, select
 from .shading_utils import utility_entries
 
 HOOK = "mtlx_shading"  # per-instance scatter_mode variants (addon/imp/hooks.py)
@@ -83,6 +83,29 @@ def _feed_all(b: RecipeBuilder, key: str, feeds: Mapping[str, tuple[ExprLike, st
         b.feed(expr, key, socket, kind)
 
 
+# The closures a Blender node takes input for input: category -> (node type, its properties, MaterialX input ->
+# Blender socket). The import recipes below feed these sockets so, and the export (table/reverse_shaders.py)
+# reads the same sockets back into the same inputs: one table, both directions.
+DIRECT_CLOSURES: dict[str, tuple[str, dict[str, PropValue], dict[str, str]]] = {
+    "oren_nayar_diffuse_bsdf": ("ShaderNodeBsdfDiffuse", {}, {"color": "Color", "normal": "Normal"}),
+    "translucent_bsdf": ("ShaderNodeBsdfTranslucent", {}, {"color": "Color", "normal": "Normal"}),
+    "sheen_bsdf": ("ShaderNodeBsdfSheen", {"distribution": "MICROFIBER"},
+                   {"color": "Color", "roughness": "Roughness", "normal": "Normal"}),
+    "subsurface_bsdf": ("ShaderNodeSubsurfaceScattering", {"falloff": "RANDOM_WALK"},
+                        {"color": "Color", "radius": "Radius", "anisotropy": "Anisotropy", "normal": "Normal"}),
+    "uniform_edf": ("ShaderNodeEmission", {}, {"color": "Color"}),
+}
+_KIND_OF_INPUT = {"color": "c", "normal": "v", "radius": "v"}
+
+
+def _direct(b: RecipeBuilder, category: str, defaults: Mapping[str, Value] | None = None) -> str:
+    """The node of a DIRECT_CLOSURES entry, fed its inputs as they are."""
+    bl_idname, props, sockets = DIRECT_CLOSURES[category]
+    key = b.node(bl_idname, dict(props), dict(defaults or {}), key="bsdf")
+    _feed_all(b, key, {socket: (I(name), _KIND_OF_INPUT.get(name, "f")) for name, socket in sockets.items()})
+    return key
+
+
 def tangent_or_default(tangent: ExprLike) -> Expr:
     """An unconnected tangent input arrives in a group as (0, 0, 0), which makes Cycles' anisotropic closures
     black; Blender's own default tangent (Geometry > Tangent) stands in for it, as for an unlinked socket."""
@@ -97,10 +120,10 @@ def _microfacet_feeds(alpha: ExprLike) -> dict[str, tuple[ExprLike, str]]:
 
 # -- BSDFs ----------------------------------------------------------------------------------------------------
 def _oren_nayar(b: RecipeBuilder) -> SocketRef:
-    key = b.node("ShaderNodeBsdfDiffuse", key="bsdf")
+    key = _direct(b, "oren_nayar_diffuse_bsdf")
     # Blender's roughness is the Fujii/EON sigma: MaterialX's with energy_compensation; else converted.
     rough = lerp(sf.oren_nayar_classic_to_fon(I("roughness")), I("roughness"), I("energy_compensation"))
-    _feed_all(b, key, {"Color": (I("color"), "c"), "Roughness": (rough, "f"), "Normal": (I("normal"), "v")})
+    b.feed(rough, key, "Roughness", "f")
     return (key, "BSDF")
 
 
@@ -111,9 +134,7 @@ def _burley(b: RecipeBuilder) -> SocketRef:
 
 
 def _translucent(b: RecipeBuilder) -> SocketRef:
-    key = b.node("ShaderNodeBsdfTranslucent", key="bsdf")
-    _feed_all(b, key, {"Color": (I("color"), "c"), "Normal": (I("normal"), "v")})
-    return (key, "BSDF")
+    return (_direct(b, "translucent_bsdf"), "BSDF")
 
 
 def _transmission_branches(b: RecipeBuilder, color: ExprLike, ior: ExprLike, thin_film: bool) -> None:
@@ -155,26 +176,37 @@ def _conductor(b: RecipeBuilder) -> SocketRef:
     return (key, "BSDF")
 
 
+def _constant_fresnel() -> Expr:
+    """1 where generalized Schlick's Fresnel is the constant color0 (color90 = color0, color82 tint 1, no thin
+    film): that is exactly a Glossy BSDF of colour color0 (and what the export writes for one), else 0."""
+    d90, d82 = I("color90") - I("color0"), I("color82") - 1.0
+    return lt(op("dot", d90, d90) + op("dot", d82, d82) + op("abs", I("thinfilm_thickness")), 1e-12)
+
+
 def _schlick(b: RecipeBuilder) -> SocketRef:
-    # R: Metallic BSDF in F82-tint mode is MaterialX's generalized Schlick with color90 = 1, exponent 5.
-    key = _metallic(b, "R", "F82", {"Base Color": (I("color0"), "c"), "Edge Tint": (I("color82"), "c")})
+    # R: Metallic BSDF in F82-tint mode is MaterialX's generalized Schlick with color90 = 1, exponent 5; a
+    # constant Fresnel is a Glossy BSDF, which a Mix Shader picks (factor exactly 0 or 1).
+    metal = _metallic(b, "R_metal", "F82", {"Base Color": (I("color0"), "c"), "Edge Tint": (I("color82"), "c")})
+    glossy = b.node("ShaderNodeBsdfAnisotropic", {"distribution": "MULTI_GGX"}, key="R_glossy")
+    feeds = _microfacet_feeds(I("roughness"))
+    feeds["Rotation"], feeds["Anisotropy"] = feeds.pop("Anisotropic Rotation"), feeds.pop("Anisotropic")
+    _feed_all(b, glossy, {**feeds, "Color": (I("color0"), "c")})
+    key = b.node("ShaderNodeMixShader", key="R")
+    b.feed(_constant_fresnel(), key, "Fac", "f")
+    b.link((metal, "BSDF"), (key, "Shader"))
+    b.link((glossy, "BSDF"), (key, "Shader_001"))
     # Transmission: MaterialX refracts with the IOR of the mean F0, untinted.
     root = op("sqrt", clamp(op("dot", I("color0"), (1 / 3, 1 / 3, 1 / 3)), 0.0, 0.9999))
     _transmission_branches(b, (1.0, 1.0, 1.0), (1.0 + root) / (1.0 - root), thin_film=False)
-    return (key, "BSDF")
+    return (key, "Shader")
 
 
 def _subsurface(b: RecipeBuilder) -> SocketRef:
-    key = b.node("ShaderNodeSubsurfaceScattering", {"falloff": "RANDOM_WALK"}, {"Scale": 1.0}, key="bsdf")
-    _feed_all(b, key, {"Color": (I("color"), "c"), "Radius": (I("radius"), "v"),
-                       "Anisotropy": (I("anisotropy"), "f"), "Normal": (I("normal"), "v")})
-    return (key, "BSSRDF")
+    return (_direct(b, "subsurface_bsdf", {"Scale": 1.0}), "BSSRDF")
 
 
 def _sheen(b: RecipeBuilder) -> SocketRef:
-    key = b.node("ShaderNodeBsdfSheen", {"distribution": "MICROFIBER"}, key="bsdf")
-    _feed_all(b, key, {"Color": (I("color"), "c"), "Roughness": (I("roughness"), "f"), "Normal": (I("normal"), "v")})
-    return (key, "BSDF")
+    return (_direct(b, "sheen_bsdf"), "BSDF")
 
 
 def _hair(b: RecipeBuilder) -> SocketRef:
@@ -318,16 +350,17 @@ def register_family() -> None:
         Entry("conductor_bsdf", _closure(_conductor, note="Metallic BSDF (physical conductor): energy "
                                                           "compensation differs; anisotropy exact to 0.9")),
         Entry("generalized_schlick_bsdf", _closure(_schlick, note=(
-            "R: Metallic BSDF F82 tint, which assumes color90 = 1 and exponent 5; T/RT: Refraction/Glass with "
-            "the IOR of mean(color0)"))),
+            "R: Metallic BSDF F82 tint, which assumes color90 = 1 and exponent 5 (a constant Fresnel, color90 = "
+            "color0: Glossy BSDF, exact); T/RT: Refraction/Glass with the IOR of mean(color0)"))),
         Entry("subsurface_bsdf", _closure(_subsurface, note="random-walk subsurface with radius = mean free path")),
         Entry("sheen_bsdf", _closure(_sheen, note="Blender's microfiber sheen is the 'zeltner' mode; "
                                                   "'conty_kulla' is approximated by it")),
         Entry("chiang_hair_bsdf", _closure(_hair, weighted=False, note=(
             "Principled Hair (Chiang): roughness_R converted back to Blender's roughness; TT/TRT roughness "
             "fixed at 1/4 and 4x; lobe tints ignored"))),
-        Entry("uniform_edf", _native("ShaderNodeEmission", {"color": ("Color", "c")}, {"out": "Emission"},
-                                     fixed={"Strength": 1.0}), doc="Emission, strength 1: radiance = color"),
+        Entry("uniform_edf", _native("ShaderNodeEmission", {"color": (DIRECT_CLOSURES["uniform_edf"][2]["color"], "c")},
+                                     {"out": "Emission"}, fixed={"Strength": 1.0}),
+              doc="Emission, strength 1: radiance = color"),
         Entry("conical_edf", _closure(_conical, weighted=False, note="cone by the view angle; the falloff "
                                                                      "between the angles is smoothstep")),
         Entry("measured_edf", _native("ShaderNodeEmission", {"color": ("Color", "c")}, {"out": "Emission"},
