@@ -16,6 +16,7 @@ from typing import Any
 
 DOCUMENT_KEY = "__document__"  # plan key of the group holding a document's loose top-level nodes and outputs
 SOURCE_KEY = "mtlx_source"  # custom property on imported datablocks: the text datablock holding the source
+VIA_OUTPUTS = "mtlx_via_outputs"  # on an imported node: {input: [document-level output, node, output]} it read
 DEFINITION_PREFIX = "mx/"  # plan keys (and group names) of shared recipe, definition and placeholder groups
 
 Progress = Callable[[float, str], None]

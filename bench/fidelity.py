@@ -327,8 +327,9 @@ def summarise(answers: list[Answers]) -> dict:
     notes: list[str] = []
     for ans in answers:
         size = CHANNELS[ans.type]
-        for key, a, b, ch in (("eval_vs_native", ans.eval, ans.native, min(size, 3)),
-                              ("native_vs_osl", ans.native, ans.osl, min(size, 3)),
+        shown = ans.native.shape[-1] if ans.native is not None else 3  # 4 with a companion output
+        for key, a, b, ch in (("eval_vs_native", ans.eval, ans.native, min(size, shown)),
+                              ("native_vs_osl", ans.native, ans.osl, min(size, shown)),
                               ("eval_vs_osl", ans.eval, ans.osl, size)):
             err, mean, why = _max_err(a, b, ch)
             if why:
@@ -426,6 +427,11 @@ class Runner:
                 ans.why["native"] = str(exc)
                 continue
             ans.native = self.inst.render(mat)[..., :3]
+            fourth = f"{opath.rsplit('/', 1)[1]}.w"  # the 4th channel's companion output (addon/imp/channels.py)
+            if CHANNELS[ans.type] == 4 and any(s.name == fourth for s in group.interface.items_tree
+                                               if s.item_type == "SOCKET" and s.in_out == "OUTPUT"):
+                alpha = self.inst.render(self.inst.native_material(group, fourth))[..., :1]
+                ans.native = np.concatenate([ans.native, alpha], axis=-1)
         try:
             flat = Flat(to_string(flatten_document(doc, self.lib, expand_definitions=False)), path.parent)
         except MtlxError as exc:

@@ -77,5 +77,12 @@ class GTree:
     def outputs(self) -> list[GInterfaceSocket]:
         return [s for s in self.interface if s.in_out == "OUTPUT"]
 
+    def input_named(self, name: str) -> GInterfaceSocket | None:
+        """The interface input of that name (a MaterialX port, or ``<port>.w``, the 4th channel of one)."""
+        return next((s for s in self.interface if s.in_out == "INPUT" and s.name == name), None)
+
+    def output_named(self, name: str) -> GInterfaceSocket | None:
+        return next((s for s in self.interface if s.in_out == "OUTPUT" and s.name == name), None)
+
 
 Trees = dict[str, GTree]  # gathered trees: material trees keyed "material:<name>", groups by datablock name

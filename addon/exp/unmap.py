@@ -29,12 +29,20 @@ from ...mtlx_core.library import Library
 from ...mtlx_core.model import Comment, Element, make_element
 from ...mtlx_core.read import read_string
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, format_value, parse_value, values_equal
+from ..context import VIA_OUTPUTS
 from ..imp.convert import managed_records, restore_value
 from ..imp.plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from ..imp.plan import LOCATION_SCALE
 from ..table.recipe import port_types, recipe_for
-from ..table.types import from_socket_value, interface_type, is_property_only
-from .records import GNode, GSocket, GTree, Record, SocketValue, Trees
+from ..table.types import (
+    FOUR_CHANNEL_TYPES,
+    companion,
+    from_socket_value,
+    interface_type,
+    is_companion,
+    is_property_only,
+)
+from .records import GInterfaceSocket, GNode, GSocket, GTree, Record, SocketValue, Trees
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
 _CONNECTION = ("nodename", "nodegraph", "output", "interfacename", "value")
@@ -149,8 +157,9 @@ class Unmapper:
         """Children in the order they were read; what Blender added since comes after, inputs and outputs from
         the interface, nodes in tree order."""
         by_name = {mtlx_name(n): n for n in nodes}
-        iface_in = [s.name for s in tree.inputs()]
-        iface_out = [s.name for s in tree.outputs()]
+        # A companion socket (the 4th channel, imp/channels.py) is part of its port, never a port of its own.
+        iface_in = [s.name for s in tree.inputs() if not is_companion(s.name)]
+        iface_out = [s.name for s in tree.outputs() if not is_companion(s.name)]
         out: list[LayoutItem] = []
         seen_nodes: set[str] = set()
         seen_ports: set[tuple[str, str]] = set()
@@ -177,14 +186,17 @@ class Unmapper:
         """A nodegraph input: its value from the instance's socket (per use) or the interface default, its
         connection from the instance's link in the parent tree. Strings and filenames keep what was read."""
         attrs = dict(attrs)
-        sock = next((s for s in tree.inputs() if s.name == attrs.get("name")), None)
+        sock = tree.input_named(attrs.get("name", ""))
         if sock is not None:
-            attrs.setdefault("type", interface_type(sock.socket_type) or "float")
+            attrs.setdefault("type", _interface_type(sock, tree.input_named(companion(sock.name))))
             value, link = sock.default, None
             if instance is not None:
                 gs = instance.input(sock.identifier)
                 if gs is not None:
                     value, link = gs.value, (gs.links[0] if gs.links else None)
+            if attrs["type"] in FOUR_CHANNEL_TYPES and (fourth := tree.input_named(companion(sock.name))):
+                held = instance.input(fourth.identifier) if instance is not None else None
+                value = _with_fourth(value, held.value if held is not None else fourth.default)
             if link is not None and outer is not None:
                 _replace_connection(attrs, self.connection(outer, link, attrs["type"]))
             else:
@@ -202,10 +214,10 @@ class Unmapper:
 
     def _graph_output(self, graph: Element, tree: GTree, attrs: dict[str, str]) -> None:
         attrs = dict(attrs)
-        sock = next((s for s in tree.outputs() if s.name == attrs.get("name")), None)
+        sock = tree.output_named(attrs.get("name", ""))
         out_node = next((n for n in tree.nodes if n.bl_idname == GROUP_OUT), None)
         if sock is not None:
-            attrs.setdefault("type", interface_type(sock.socket_type) or "float")
+            attrs.setdefault("type", _interface_type(sock, tree.output_named(companion(sock.name))))
             gs = out_node.input(sock.identifier) if out_node is not None else None
             if gs is not None and gs.links:
                 _replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]))
@@ -245,12 +257,12 @@ class Unmapper:
         for name, ident in ports.inputs.items():
             gs = node.input(ident)
             mtype = ports.types.get(name)
-            if name in written or gs is None or not mtype or not self._changed(tree, record, name, mtype, gs):
+            if name in written or gs is None or not mtype or not self._changed(tree, node, record, name, mtype, gs):
                 continue
             make_element("input", {}, el).attrs = self._input_attrs(tree, node, ports, {"name": name, "type": mtype})
         return el
 
-    def _changed(self, tree: GTree, record: Record, name: str, mtype: str, gs: GSocket) -> bool:
+    def _changed(self, tree: GTree, node: GNode, record: Record, name: str, mtype: str, gs: GSocket) -> bool:
         if gs.links:
             # A link from a generated default (a geometric node standing for defaultgeomprop) changes nothing.
             return bool(self.connection(tree, gs.links[0], mtype))
@@ -259,7 +271,7 @@ class Unmapper:
         if default is None or default.get("value") is None or gs.value is None or mtype in CLOSURE_TYPES:
             return False
         probe: dict[str, str] = {"value": default.get("value")}
-        _set_value(probe, mtype, gs.value)
+        _set_value(probe, mtype, self._held(node, self._ports(node, record), name, mtype, gs))
         return probe["value"] != default.get("value")
 
     def _ports(self, node: GNode, record: Record) -> _Ports:
@@ -292,11 +304,24 @@ class Unmapper:
             return d
         managed = managed_records(node.custom).get(name)
         if gs.links:
-            _replace_connection(d, self.connection(tree, gs.links[0], mtype, d.get("value"), managed))
+            connection = self.connection(tree, gs.links[0], mtype, d.get("value"), managed)
+            via = dict(_json(node.custom.get(VIA_OUTPUTS), {})).get(name)
+            if via and connection in ({"nodename": via[1], "output": via[2]}, {"nodename": via[1]}):
+                connection = {"output": via[0]}  # still the node the document-level output reads: its spelling
+            _replace_connection(d, connection)
             return d
         _drop_links(d)  # if the link was removed in Blender, the socket's value is what remains
-        self._write_value(d, mtype, gs.value, managed, f"{tree.name}/{node.name}.{name}")
+        self._write_value(d, mtype, self._held(node, ports, name, mtype, gs), managed,
+                          f"{tree.name}/{node.name}.{name}")
         return d
+
+    @staticmethod
+    def _held(node: GNode, ports: _Ports, name: str, mtype: str, gs: GSocket) -> SocketValue:
+        """A socket's value as the port's: a color4/vector4 takes its 4th component from its companion socket
+        where the node has one (imp/channels.py)."""
+        ident = ports.inputs.get(companion(name)) if mtype in FOUR_CHANNEL_TYPES else None
+        fourth = node.input(ident) if ident else None
+        return _with_fourth(gs.value, fourth.value) if fourth is not None else gs.value
 
     def _write_value(self, attrs: dict[str, str], mtype: str, value: SocketValue, managed: Record | None,
                      where: str = "") -> None:
@@ -351,8 +376,14 @@ class Unmapper:
         record = src.custom if src.custom.get("mtlx_category") else (self.reverse(src) if self.reverse else None)
         ports = self._ports(src, record or {})
         output = next((n for n, ident in ports.outputs.items() if ident == src_socket), None)
+        if output is not None and is_companion(output):
+            # Only the 4th channel of a port (alpha, w): MaterialX connects whole ports, so this needs an extract
+            # node the export doesn't invent; the input is left unset.
+            self.report.warn(f"a link from '{output}' (the 4th channel alone) has no MaterialX connection; the "
+                             "input is left unset (an extract node with index 3 says it)", f"{tree.name}/{src.name}")
+            return {}
         attrs = {"nodename": mtlx_name(src)}
-        if output is not None and len(ports.outputs) > 1:
+        if output is not None and sum(not is_companion(n) for n in ports.outputs) > 1:
             attrs["output"] = output
         return attrs
 
@@ -416,6 +447,21 @@ def _set_value(attrs: dict[str, str], mtype: str, value: SocketValue) -> None:
     if old is not None and values_equal(mtype, old, text, tolerance=1e-6):
         return
     attrs["value"] = text
+
+
+def _interface_type(sock: GInterfaceSocket, fourth: GInterfaceSocket | None) -> str:
+    """The MaterialX type of an interface socket the document didn't type: with a companion, the 4-channel one."""
+    mtype = interface_type(sock.socket_type) or "float"
+    if fourth is not None and mtype in ("color3", "vector3"):
+        return mtype[:-1] + "4"
+    return mtype
+
+
+def _with_fourth(value: SocketValue, fourth: SocketValue) -> SocketValue:
+    """A Colour/Vector socket's value with its companion's as the 4th component."""
+    if not isinstance(value, tuple) or isinstance(fourth, (tuple, str)) or fourth is None:
+        return value
+    return (*value[:3], float(fourth))
 
 
 def _fourth(mtype: str, text: str | None) -> float:

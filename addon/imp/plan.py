@@ -7,7 +7,8 @@ labelled placeholder group when nothing maps. Materials (``surfacematerial``) be
 the document-level nodes they reach. Trees are listed in build order, innermost and definitions first,
 because every bpy edit costs time proportional to the tree and to every tree that uses it (shared FACTS).
 Values written on inputs reach Blender in the working colour space and target units (convert.py), recorded so
-export writes them back as read.
+export writes them back as read. A color4/vector4 port also gets a companion Float socket for its 4th channel,
+in every interface, value and link (channels.py).
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ from ...mtlx_core.resolve import Resolver, resolved_filename
 from ...mtlx_core.validate_types import rough_match
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
 from ...mtlx_core.write import to_string
-from ..context import DOCUMENT_KEY
+from ..context import DOCUMENT_KEY, VIA_OUTPUTS
 from ..table.recipe import Recipe, port_types, recipe_for
-from ..table.types import is_property_only, socket_type
+from ..table.types import FOUR_CHANNEL_TYPES, is_property_only, socket_type
+from . import channels
 from .convert import ValueConverter
 
 GROUP_INPUT = "__group_input__"
@@ -145,6 +147,8 @@ class Planner:
         for graph in self._graphs_innermost_first():
             self._plan_graph(graph)
         self._plan_document_scope()
+        for tree in self.trees.values():
+            channels.prune_links(tree, self.trees, GROUP_INPUT, GROUP_OUTPUT)
         return ImportPlan([self.trees[k] for k in self.order], self.issues, self.unsupported)
 
     def _graphs_innermost_first(self, roots: list[NodeGraph] | None = None) -> list[NodeGraph]:
@@ -180,7 +184,8 @@ class Planner:
         for port, sp in zip(graph.inputs(), tree.inputs, strict=True):
             if sp.default is not None:
                 sp.default = self.converter.apply(port, sp.default, tree.props, self.issues)
-        tree.outputs = [self._socket(o) for o in graph.outputs()]
+        tree.inputs = channels.expand_sockets(tree.inputs)
+        tree.outputs = channels.expand_sockets(self._socket(o) for o in graph.outputs())
         members: list[Element] = [c for c in graph.children if isinstance(c, (Node, NodeGraph))]
         self._plan_members(tree, members)
         for out in graph.outputs():
@@ -248,6 +253,8 @@ class Planner:
             declared = (self.library.nodedef_input(nodedef, n) for n in node.interface[0])
             node.interface_defaults = {i.name: v for i in declared
                                        if i is not None and "value" in i.attrs and (v := self._value(i)) is not None}
+            carried = set(recipe.inputs) | set(recipe.outputs)
+            channels.expand_interface(node.interface, node.interface_defaults, carried.__contains__)
             if not recipe.exact:
                 self._issue(Severity.INFO, f"'{el.category}' maps to Blender approximately: {recipe.note}", el)
         elif nodedef is not None and self.library.implementation_graph(nodedef) is not None:
@@ -326,8 +333,8 @@ class Planner:
         graph = self.library.implementation_graph(nodedef)
         tree = TreePlan(key=key, kind="group", name=key, props={"mtlx_nodedef": nodedef.name,
                                                                  "mtlx_definition": graph.name})
-        tree.inputs = [self._socket(i) for i in nodedef.inputs()]
-        tree.outputs = [self._socket(o) for o in nodedef.outputs()]
+        tree.inputs = channels.expand_sockets(self._socket(i) for i in nodedef.inputs())
+        tree.outputs = channels.expand_sockets(self._socket(o) for o in nodedef.outputs())
         for inner in self._graphs_innermost_first(graph.nodegraphs()):  # compound graphs nested in the definition
             self._plan_graph(inner, prefix=key)
         self._plan_members(tree, [c for c in graph.children if isinstance(c, (Node, NodeGraph))])
@@ -352,8 +359,8 @@ class Planner:
             self._issue(Severity.WARNING, f"'{el.category}' has {len(inputs)} inputs; its placeholder shows the "
                         f"first {MAX_PLACEHOLDER_INPUTS} (all are kept for export)", el)
             inputs = inputs[:MAX_PLACEHOLDER_INPUTS]
-        tree.inputs = [self._socket(i) for i in inputs]
-        tree.outputs = [self._socket(o) for o in outputs]
+        tree.inputs = channels.expand_sockets(self._socket(i) for i in inputs)
+        tree.outputs = channels.expand_sockets(self._socket(o) for o in outputs)
         self._add_tree(tree)
         return key
 
@@ -378,14 +385,34 @@ class Planner:
                     self._negative_colour(tree, node, port, value)
                 elif value is not None:
                     node.values[port.name] = (port.type, value)
+                fourth = channels.companion_value(value) if port.type in FOUR_CHANNEL_TYPES else None
+                if fourth is not None:
+                    node.values[channels.companion(port.name)] = ("float", fourth)
             return
         target = hop.element
+        if isinstance(target, Output) and target.parent is self.doc:
+            # An input reading a document-level <output> by name (output= alone) reads what that output reads;
+            # the node remembers the spelling, so export writes output= again (exp/unmap.py).
+            hop = self._through_document_output(target)
+            if hop is None:
+                return
+            target = hop.element
+            if node is not None and isinstance(target, Node):
+                via = json.loads(node.props.get(VIA_OUTPUTS, "{}"))
+                via[port.name] = [port.attrs["output"], target.name, hop.output or self._default_output(target)]
+                node.props[VIA_OUTPUTS] = json.dumps(via)
         if isinstance(target, Node):
-            tree.links.append(LinkPlan(target.name, hop.output or self._default_output(target), to_node, to_port))
+            link = LinkPlan(target.name, hop.output or self._default_output(target), to_node, to_port)
         elif isinstance(target, Output) and isinstance(target.parent, NodeGraph):
-            tree.links.append(LinkPlan(target.parent.name, target.name, to_node, to_port))
+            link = LinkPlan(target.parent.name, target.name, to_node, to_port)
         elif isinstance(target, Input):
-            tree.links.append(LinkPlan(GROUP_INPUT, target.name, to_node, to_port))
+            link = LinkPlan(GROUP_INPUT, target.name, to_node, to_port)
+        else:
+            return
+        tree.links.append(link)
+        if port.type in FOUR_CHANNEL_TYPES:  # the 4th channel travels beside it (dropped later where it can't)
+            tree.links.append(LinkPlan(link.from_node, channels.companion(link.from_port), to_node,
+                                       channels.companion(to_port)))
 
     def _negative_colour(self, tree: TreePlan, node: NodePlan, port: Port, value: tuple) -> None:
         """Blender colour sockets clamp a written value at 0, but a link carries any value: a colour with a
@@ -494,7 +521,7 @@ class Planner:
             tree = TreePlan(key=DOCUMENT_KEY, kind="group", name=f"{stem} (document)", props={"mtlx_document": 1})
             graphs = [g for g in self.doc.nodegraphs() if not g.is_functional]
             self._plan_members(tree, [*loose, *graphs])
-            tree.outputs = [self._socket(o) for o in outputs]
+            tree.outputs = channels.expand_sockets(self._socket(o) for o in outputs)
             for out in outputs:
                 self._link_port(tree, out, GROUP_OUTPUT, out.name)
             self._add_tree(tree)
@@ -513,11 +540,27 @@ class Planner:
                 if hop is None:
                     continue
                 target = hop.element
+                if isinstance(target, Output) and target.parent is self.doc:
+                    try:
+                        hop = self.resolver.step(target)
+                    except MtlxError:
+                        continue  # said where the link is planned
+                    if hop is None:
+                        continue
+                    target = hop.element
                 owner = target if isinstance(target, Node) else target.parent
                 if isinstance(owner, (Node, NodeGraph)) and owner.parent is self.doc and id(owner) not in seen:
                     seen[id(owner)] = owner
                     stack.append(owner)
         return [c for c in self.doc.children if id(c) in seen]
+
+    def _through_document_output(self, out: Output):
+        """The step a document-level <output> takes (None: it holds no connection, or it dangles: said once)."""
+        try:
+            return self.resolver.step(out)
+        except MtlxError as exc:
+            self._issue(Severity.ERROR, exc.message, out)
+            return None
 
     def _issue(self, severity: Severity, message: str, el: Element, code: str = "") -> None:
         self.issues.append(Issue(severity, message, el.source_file, el.line, el.name_path, code))

@@ -143,6 +143,9 @@ def port_types(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
 
 
 _TABLE: dict[str, Entry] = {}
+# Functions tried before a category's entry: recipes that take every color4/vector4 port as a socket and its
+# companion (families/channel4.py), built from the entries of the 3-channel and float variants.
+_LIFTS: list[Callable[[NodeDef], Recipe | None]] = []
 
 
 def register(*entries: Entry) -> None:
@@ -167,7 +170,10 @@ def recipe_for(nodedef: NodeDef) -> Recipe | None:
     if cached is not None and cached[0] is nodedef:  # holding the nodedef keeps its id from being reused
         return cached[1]
     entry = table().get(nodedef.node)
-    recipe = entry.recipe(nodedef) if entry is not None else None
+    # A color4/vector4 nodedef first gets the recipe that carries its 4th channel (families/channel4.py).
+    recipe = next((r for lift in _LIFTS if (r := lift(nodedef)) is not None), None)
+    if recipe is None and entry is not None:
+        recipe = entry.recipe(nodedef)
     _RECIPES[id(nodedef)] = (nodedef, recipe)
     return recipe
 
@@ -180,6 +186,7 @@ def _load_families() -> None:
     if _loaded:
         return
     _loaded = True
-    from .families import load_all
+    from .families import channel4, load_all
 
     load_all()
+    _LIFTS.append(channel4.four_channel)  # reads the other families' entries, so it comes after them

@@ -3,7 +3,8 @@
 Blender shader trees have Float, Int, Bool, Vector, Color and Shader sockets (see shared FACTS): strings,
 filenames and matrices can't be sockets, so those ports live in custom properties instead. Blender colours
 are RGBA and vectors are 3D: color3 gains alpha 1, vector2 gains z = 0; both are dropped again on export.
-color4/vector4 keep their 4th component only as a value (custom property), since Cycles links carry 3 floats.
+Cycles links carry 3 floats, so a color4/vector4 port is two sockets: the Colour/Vector socket and a Float
+companion named ``<port>.w`` (``FOURTH``) for alpha or w (imp/channels.py expands them, exp/unmap.py joins them).
 """
 
 from __future__ import annotations
@@ -23,6 +24,19 @@ SOCKET_TYPES: dict[str, str] = {
     "vector4": "NodeSocketVector",
 }
 SHADER_SOCKET = "NodeSocketShader"
+FOUR_CHANNEL_TYPES = frozenset({"color4", "vector4"})
+# The name suffix of a 4-channel port's companion socket; a dot is never part of a MaterialX name.
+FOURTH = ".w"
+
+
+def companion(name: str) -> str:
+    """The companion socket (the 4th channel) of a color4/vector4 port."""
+    return name + FOURTH
+
+
+def is_companion(name: str) -> bool:
+    return name.endswith(FOURTH)
+
 SCALAR_TYPES = frozenset({"float", "integer", "boolean"})  # one-float sockets (Float, Int, Bool)
 # Blender socket kind (socket.type) -> the MaterialX type it reads back as on export.
 MTLX_TYPE_OF_SOCKET: dict[str, str] = {
@@ -88,8 +102,10 @@ def from_socket_value(mtlx_type: str, value: float | int | bool | Sequence[float
         return tuple(float(v) for v in tuple(value)[:4])
     if mtlx_type == "vector2":
         return tuple(float(v) for v in tuple(value)[:2])
-    if mtlx_type in ("vector3", "vector4"):
+    if mtlx_type == "vector3":
         return tuple(float(v) for v in tuple(value)[:3])
+    if mtlx_type == "vector4":  # 3 floats from a Vector socket, 4 with its companion's
+        return tuple(float(v) for v in tuple(value)[:4])
     if mtlx_type == "integer":
         return int(value)
     if mtlx_type == "boolean":

@@ -23,13 +23,13 @@ from tests.bpy.harness import bridge
 pytestmark = pytest.mark.bpy
 FOLDERS = ("stdlib", "pbrlib", "bxdf")
 SHIPPED_MATERIALX = "1.39.5"
-# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders: 627 and 178 mapped
-# since the noise family; 587 and 166 before).
+# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders: 708 and 190 mapped
+# since the 4th channel's companion sockets; 627 and 178 since the noise family; 587 and 166 before).
 # Raise these as mapping families land; never lower them.
-MIN_MAPPED_NODEDEFS = 627
-MIN_MAPPED_CATEGORIES = 178
-MIN_NODEDEF_COVERAGE = 0.80
-MIN_CATEGORY_COVERAGE = 0.87
+MIN_MAPPED_NODEDEFS = 708
+MIN_MAPPED_CATEGORIES = 190
+MIN_NODEDEF_COVERAGE = 0.90
+MIN_CATEGORY_COVERAGE = 0.93
 
 
 def shipped_libraries() -> Path:

@@ -36,7 +36,6 @@ CATEGORIES = (
 SHOWN = {"float", "color3", "vector2", "vector3", "integer", "boolean"}
 SIZES = {"float": 1, "color3": 3, "vector3": 3, "vector2": 2, "color4": 4, "vector4": 4}
 # Float outputs that read a 4th channel, which a Cycles link doesn't carry: declined on purpose (placeholders).
-NEEDS_4TH = {"ND_extract_color4", "ND_extract_vector4", "ND_separate4_color4", "ND_separate4_vector4"}
 TOL = 1e-4
 SIZE = 4
 
@@ -235,9 +234,6 @@ def test_nodedef_renders_like_the_evaluator(nodedef):
     doc = Doc()
     doc.node(nd.node, {o.name: o.type for o in nd.outputs()}, _inputs(nd), nodedef=nd.name)
     report, result = _import(doc)
-    if nodedef in NEEDS_4TH:
-        assert report.unsupported, "declined on purpose: it needs the 4th channel"
-        return
     elsewhere = sorted({u["category"] for u in report.unsupported} - set(CATEGORIES))
     if report.unsupported and len(elsewhere) == len({u["category"] for u in report.unsupported}):
         pytest.xfail(f"its nodegraph uses {', '.join(elsewhere)}, which another family doesn't map (yet)")
@@ -302,12 +298,15 @@ def test_multi_output_separate_is_one_native_node():
         assert render_output(result, "G", gname, SIZE).pixel(0, 0)[0] == pytest.approx(want, abs=TOL)
 
 
-def test_four_channel_merges_are_declined():
+def test_four_channel_merges_map_with_their_alpha():
+    """over needs alpha: it travels on the companion socket ``out.w`` (families/channel4.py)."""
     doc = Doc()
     doc.node("over", {"out": "color4"}, {"fg": ("color4", (0.1, 0.2, 0.3, 0.5))})
     report, result = _import(doc)
-    assert [u["category"] for u in report.unsupported] == ["over"]
-    assert _node_of(result).label.startswith("UNSUPPORTED")
+    assert not report.unsupported
+    gname = doc.outputs[0][0]
+    want = _evaluate(doc.text(), f"G/{gname}").value
+    assert render_output(result, "G", f"{gname}.w", SIZE).pixel(0, 0)[0] == pytest.approx(want[3], abs=TOL)
 
 
 def test_vector2_results_keep_z_zero():

@@ -398,7 +398,9 @@ def test_blur_passes_input_through(nodedef):
     doc = graph_doc([node_xml("blur", "n", out_type, {"in": (out_type, value), "size": ("float", 0.3)}, nodedef)],
                     out_type)
     _, result = imported(doc)
-    native = {"float": "ShaderNodeMath", "color3": "ShaderNodeMix", "color4": "ShaderNodeMix"}
+    # color4/vector4: a group of the 3-channel and float recipes, the 4th channel on its companion socket
+    native = {"float": "ShaderNodeMath", "color3": "ShaderNodeMix", "color4": "ShaderNodeGroup",
+              "vector4": "ShaderNodeGroup"}
     assert result.groups["G"].nodes["n"].bl_idname == native.get(out_type, "ShaderNodeVectorMath")
     r = render(result)
     assert_close(r.pixel(2, 2)[:3], shown(out_type, value))

@@ -192,7 +192,9 @@ def test_nodedef_matches_evaluator(nodedef: str, case: int):
         got = rendered.pixel(x, y)[:3]
         assert _close(got, want), f"{nodedef} pixel {x},{y}: Blender {got}, MaterialX {want}\n{text}"
     recipe = recipe_for(nd)
-    lossy = out_type in ("color4", "vector4") or any(i.type in ("color4", "vector4") for i in nd.inputs())
+    # A 4-channel nodedef is exact where its recipe carries the 4th channel (a companion ``.w`` socket).
+    four = out_type in ("color4", "vector4") or any(i.type in ("color4", "vector4") for i in nd.inputs())
+    lossy = four and recipe is not None and not any(n.endswith(".w") for n in (*recipe.inputs, *recipe.outputs))
     if recipe is not None:
         assert recipe.exact is not lossy, recipe.note
 

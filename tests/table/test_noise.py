@@ -46,10 +46,11 @@ def test_exact_recipes_are_the_float_noises_and_the_two_channel_fbm():
             "ND_fractal3d_vector2FA"} <= exact
 
 
-def test_declined_variants_are_the_four_channel_ones_and_worley_vector3():
+def test_declined_variants_are_worley_vector3():
+    """The color4/vector4 variants map since their 4th channel has a companion socket (families/channel4.py)."""
     declined = {name for name, (_nd, r) in _recipes().items() if r is None}
     expected = {name for name, (nd, _r) in _recipes().items()
-                if _out(nd) in FOUR or (nd.node.startswith("worley") and _out(nd) == "vector3")}
+                if nd.node.startswith("worley") and _out(nd) == "vector3"}
     assert declined == expected and declined
 
 
@@ -86,7 +87,8 @@ def test_noise_defaults_reach_the_recipe_sockets():
     """Every input of a mapped noise nodedef feeds a socket (nothing MaterialX sets is dropped)."""
     for name, (nd, r) in _recipes().items():
         if r is not None:
-            assert {i.name for i in nd.inputs()} == set(r.inputs), name
+            # color4/vector4 amplitudes also feed their 4th channel's companion, ``amplitude.w``
+            assert {i.name for i in nd.inputs()} == {n.removesuffix(".w") for n in r.inputs}, name
 
 
 @pytest.mark.parametrize(("p", "value"), [

@@ -28,7 +28,7 @@ def test_lossy_and_approximate_recipes_say_why():
     from mtlx_bridge.addon.table.recipe import recipe_for
 
     lib = _library()
-    for name in ("ND_add_color4", "ND_magnitude_vector4", "ND_mix_surfaceshader", "ND_multiply_bsdfF",
+    for name in ("ND_noise3d_color4", "ND_blur_color4", "ND_mix_surfaceshader", "ND_multiply_bsdfF",
                  "ND_mix_displacementshader"):
         recipe = recipe_for(lib.nodedefs[name])
         assert recipe is not None and not recipe.exact and recipe.note, name

@@ -8,8 +8,9 @@ expands that graph through this table, which is exact as long as its member node
 on a constant matrix33 are mapped, because Blender has no matrix sockets to expand them with. frame and time
 are Value nodes driven by the scene (drivers), so they stay live.
 
-color4/vector4 ports can't keep their 4th channel on a Cycles link (see types.py), so a variant whose output
-depends on that channel is declined; a conversion that only drops the 4th channel is exact and is mapped.
+color4/vector4 variants carry their 4th channel on a companion socket (types.py): channel4.py maps them first
+(combine4, separate4, extract, luminance, hsvtorgb, rgbtohsv, remap, smoothstep, convert between the 4-channel
+types, ...); what it leaves reaches the entries here. A conversion that only drops the 4th channel is exact.
 
 Blender facts these recipes rely on (measured on 5.0.1 and checked by tests/bpy/test_map_color.py):
 Combine Color in HSV mode neither wraps the hue nor treats a tiny saturation as grey, Separate Color in HSV
@@ -309,12 +310,12 @@ def register_family() -> None:
         # channel
         e("combine2", _combine, "Combine XYZ", FAMILY),
         e("combine3", _combine, "Combine Color / XYZ", FAMILY),
-        e("combine4", decline, "4 channels don't travel on a Cycles link", FAMILY),
+        e("combine4", decline, "written out in channel4.py (the 4th channel on its companion socket)", FAMILY),
         e("convert", _convert, "graphs, except bool/int -> float and dropping a 4th channel", FAMILY),
         e("extract", _extract, "Separate + index-driven Mix", FAMILY),
         e("separate2", _separate, "Separate XYZ", FAMILY),
         e("separate3", _separate, "Separate Color / XYZ", FAMILY),
-        e("separate4", decline, "4 channels don't travel on a Cycles link", FAMILY),
+        e("separate4", decline, "written out in channel4.py (the 4th channel on its companion socket)", FAMILY),
         # procedural, application
         e("constant", _constant, "Mix factor 0 holding the value on an input socket", FAMILY),
         e("randomfloat", decline, _GRAPH, FAMILY),

@@ -7,8 +7,9 @@ plus is a single Vector Math multiply-add. Burn and dodge differ in Blender (the
 from math nodes, with MaterialX's guard (``|fg| < 1e-8`` resp. ``|1 - fg| < 1e-8`` gives 0). Float variants
 use Math nodes: a float through a colour Mix would come back through a lossy colour-to-float conversion.
 
-The color4-only merges (over, in, out, mask, matte, disjointover, premult, unpremult) and every color4 blend
-need the alpha channel, which a Cycles link does not carry: they decline.
+The color4-only merges (over, in, out, mask, matte, disjointover, premult, unpremult) are written out in
+channel4.py, and every color4 blend is lifted there (this module's color3 recipe beside its float one), with
+alpha on the companion socket a color4 port gets (types.py); the entries below decline what reaches them.
 """
 
 from __future__ import annotations
@@ -149,5 +150,6 @@ def register_family() -> None:
         e("dodge", _per_type(_DODGE_FLOAT, _DODGE_COLOR3), "math nodes with MaterialX's guard", FAMILY),
         e("inside", _per_type(_INSIDE_FLOAT, _INSIDE_COLOR3), "in * mask", FAMILY),
         e("outside", _per_type(_OUTSIDE_FLOAT, _OUTSIDE_COLOR3), "in * (1 - mask)", FAMILY),
-        *(e(c, decline, "color4 only: needs alpha, which a Cycles link does not carry", FAMILY) for c in _MERGES),
+        *(e(c, decline, "color4 only: written out in channel4.py, alpha on its companion socket", FAMILY)
+          for c in _MERGES),
     )

@@ -11,7 +11,10 @@ Cycles:
   component through Separate/Combine XYZ.
 * A vector2 travels as a 3D vector with z = 0. Operations with ``f(0, …) != 0`` (cos, exp, pow(0, 0), adding a
   float, clamping to a float range, …) would make z non-zero, so their vector2 recipes multiply by (1, 1, 0).
-* color4/vector4 lose their 4th channel in Blender sockets: their component-wise recipes are marked inexact.
+* color4/vector4 carry their 4th channel on a companion Float socket: channel4.py lifts these recipes onto it
+  (the 3-channel recipe beside the float one) before this module is asked. What reaches the code here with a
+  4-channel port has no such siblings to lift (a library defining only a color4 variant): it computes the first
+  three channels and is marked inexact.
 
 Domain errors differ by design and are not counted as inexact: where MaterialX gives inf or nan (x/0, sqrt of a
 negative, ln of a non-positive, asin outside [-1, 1], pow of a negative base to a fractional power, normalize of
@@ -142,8 +145,8 @@ def _ln_scalar(b: RecipeBuilder, o: dict[str, Operand]) -> SocketRef:
 
 
 def _reduce(op: str, names: tuple[str, ...], output: str) -> Callable[[NodeDef], Recipe | None]:
-    """Vector products and lengths. A vector4 reaches Blender without its w, so it reduces over x, y, z
-    (marked inexact)."""
+    """Vector products and lengths. vector4 reduces over four components in channel4.py; one reaching here
+    reduces over x, y, z (marked inexact)."""
 
     def recipe(nd: NodeDef) -> Recipe | None:
         ins, outs = port_types(nd)

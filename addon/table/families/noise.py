@@ -22,8 +22,9 @@ The rest is approximate, as each recipe's note says, with the error measured the
   jitters about the cell centre, Blender from its corner): the same distribution of distances, other points.
   Style 1 (solid cells) is the Voronoi cell colour. Blender clamps Randomness to [0, 1].
 
-Declined (placeholders): the color4/vector4 variants, whose 4th channel a Cycles link can't carry (types.py), and
-worleynoise vector3, whose third-nearest distance Blender's Voronoi doesn't compute.
+The color4/vector4 variants are built in channel4.py: these 3-channel recipes, and the float one at MaterialX's
+offset for the 4th channel (exact, on the companion socket of types.py). Declined (placeholder): worleynoise
+vector3, whose third-nearest distance Blender's Voronoi doesn't compute.
 
 fBm: Detail is the octave count minus one; a count of 0 or less gives 0, as MaterialX's loop does. Blender clamps
 Detail to [0, 15], so more than 16 octaves are cut at 16. Lacunarity 2 (any power of two) is exact; for others
@@ -95,7 +96,7 @@ def _noise(dims: int):
                 {"out": "out.Vector"},
                 [("tex.Color", "xy.Vector"), ("xy.Vector", "out.Vector"), ("piv.Vector", "out.Vector_002")],
                 exact=False, note=_VECTOR_NOTE)
-        return None  # color4/vector4: the 4th channel
+        return None  # color4/vector4: channel4.py
 
     return pick
 
@@ -117,7 +118,7 @@ def _fractal(dims: int):
             links += [("gate.Value", "amp.Value_001"), ("tex.Fac", "out.Value"), ("amp.Value", "out.Value_001")]
             return recipe(nodes, inputs, {"out": "out.Value"}, links)
         if out not in ("vector2", "vector3", "color3"):
-            return None  # color4/vector4: the 4th channel
+            return None  # color4/vector4: channel4.py
         nodes += [vmath("amp", "MULTIPLY"), vmath("out", "SCALE")]
         inputs["amplitude"] = ["amp.Vector_001"]
         links += [("amp.Vector", "out.Vector"), ("gate.Value", "out.Scale")]
