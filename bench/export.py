@@ -11,13 +11,15 @@ material, and of a small Principled material against Blender's own C++ MaterialX
    (Normal), on a one-triangle mesh. Ours: ``export_materialx`` of the material. Blender's:
    ``bpy.ops.wm.usd_export(selected_objects_only=True, generate_materialx_network=True,
    generate_preview_surface=False, export_textures_mode="KEEP", ...)`` of that object, to .usda and to .usdc (the
-   faster one is the baseline). Alternating runs, medians. Ratio ours / Blender (goal <= 1.0x).
+   faster one is the baseline). Alternating runs, medians. Ratio ours / Blender (goal <= 1.0x), and the load
+   average the runs shared.
 
 Usage: python bench/export.py [--nodes 5000] [--per-graph 100] [--depth 5] [--repeat 3] [--repeat-small 25]
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import tempfile
 from pathlib import Path
@@ -188,6 +190,8 @@ def main() -> int:
         print(f"  Blender usd_export .{ext} + MaterialX: {statistics.median(times) * 1e3:8.2f} ms   "
               f"best {min(times) * 1e3:.2f}")
     print(f"  ratio ours / Blender (.{base_ext}), medians: {med_ours / med_blender:.2f}x   (goal <= 1.0x)")
+    # The machine's load, as `uptime` gives it: the medians move with it, the ratio much less.
+    print("  load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 
 

@@ -73,7 +73,31 @@ def _expand_root(root: Path) -> Path:
     return root
 
 
+_files_memo: dict[tuple, tuple[tuple[tuple[str, int], ...], list[Path]]] = {}
+
+
 def library_files(search_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
+    """``_search_library_files``, remembered per process: walking the library folders costs ~65 ms, paid by
+    every export. The walk is redone when a folder holding one of the files, or a search path itself, changes
+    (a file added, removed or renamed there changes the folder's mtime)."""
+    key = (tuple(str(p) for p in search_paths), os.environ.get("MATERIALX_SEARCH_PATH", ""))
+    memo = _files_memo.get(key)
+    if memo is not None and all(_mtime_ns(d) == m for d, m in memo[0]):
+        return list(memo[1])
+    files = _search_library_files(search_paths)
+    folders = {str(p.parent) for p in files} | {str(Path(p)) for p in search_paths}
+    _files_memo[key] = (tuple((d, _mtime_ns(d)) for d in sorted(folders)), files)
+    return list(files)
+
+
+def _mtime_ns(path: str) -> int:
+    try:
+        return os.stat(path).st_mtime_ns
+    except OSError:
+        return -1
+
+
+def _search_library_files(search_paths: Sequence[str | os.PathLike] = ()) -> list[Path]:
     """The .mtlx files to load: explicit folders whole, then the first standard library found, then the other
     standard libraries found, which only fill in what the first lacks (``Library.add_document`` keeps the first
     definition of a name): Blender 4.5's bundled 1.39.2 has no ``fract``, MaterialX 1.39.5's has."""

@@ -50,11 +50,13 @@ _CURVES = {"ShaderNodeRGBCurve": 4, "ShaderNodeVectorCurve": 3, "ShaderNodeFloat
 
 def _lut(node) -> dict | None:
     """The table Cycles renders a Color Ramp or a curves node with (it never evaluates them directly): 257
-    samples, so the export can be the same table lookup, exact in every interpolation mode."""
+    samples, so the export can be the same table lookup in every interpolation mode."""
     if node.bl_idname == "ShaderNodeValToRGB":
         ramp = node.color_ramp
+        # The stops bound the ramp's polynomial pieces (table/reverse_graph.polynomial_pieces).
         return {"interpolate": ramp.interpolation != "CONSTANT",
-                "samples": [tuple(ramp.evaluate(i / _LUT_STEPS)) for i in range(_LUT_STEPS + 1)]}
+                "samples": [tuple(ramp.evaluate(i / _LUT_STEPS)) for i in range(_LUT_STEPS + 1)],
+                "interpolation": ramp.interpolation, "stops": sorted(float(e.position) for e in ramp.elements)}
     count = _CURVES.get(node.bl_idname)
     if count is None:
         return None
@@ -73,12 +75,19 @@ def _lut(node) -> dict | None:
     return {"samples": samples, "min_x": lo, "max_x": hi, "extrapolate": mapping.extend == "EXTRAPOLATED"}
 
 
-def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: Iterable[str]) -> GNode:
+def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: Iterable[str],
+                 has: dict[str, list[str]] | None = None) -> GNode:
+    """One node's record. ``has``: the props each node type has, filled as nodes are met (an RNA hasattr for
+    each of the ~50 selecting props of every node was a tenth of a small export)."""
     g = GNode(node.name, node.bl_idname, node.label, (float(node.location[0]), float(node.location[1])))
-    for prop in props:
-        if hasattr(node, prop):
-            value = getattr(node, prop)
-            g.props[prop] = value if isinstance(value, (str, bool, int, float)) else getattr(value, "name", value)
+    own = has.get(node.bl_idname) if has is not None else None
+    if own is None:
+        own = [prop for prop in props if hasattr(node, prop)]
+        if has is not None:
+            has[node.bl_idname] = own
+    for prop in own:
+        value = getattr(node, prop)
+        g.props[prop] = value if isinstance(value, (str, bool, int, float)) else getattr(value, "name", value)
     g.custom = _custom(node)
     for sock in node.inputs:
         if sock.identifier in _SKIP_SOCKETS:
@@ -110,10 +119,11 @@ def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: It
     return g
 
 
-def gather_tree(tree, name: str, kind: str, custom: Record, props: Collection[str] | None = None
-                ) -> tuple[GTree, list]:
+def gather_tree(tree, name: str, kind: str, custom: Record, props: Collection[str] | None = None,
+                has: dict[str, list[str]] | None = None) -> tuple[GTree, list]:
     """One tree; returns it and the node groups it instances (to gather next). ``props``: the RNA properties to
-    record (by default ``default_props()``)."""
+    record (by default ``default_props()``); ``has``: which of them each node type has, shared by the trees of
+    one gather (an RNA type's properties are the same for every node of it)."""
     props = sorted(default_props() if props is None else props)
     gt = GTree(name, kind, custom)
     if kind == "group":
@@ -133,8 +143,9 @@ def gather_tree(tree, name: str, kind: str, custom: Record, props: Collection[st
     for links in into.values():
         links.sort(key=lambda lk: lk.multi_input_sort_id, reverse=True)
     children = []
+    has = {} if has is None else has
     for node in tree.nodes:
-        gt.nodes.append(_gather_node(node, into, out_of, props))
+        gt.nodes.append(_gather_node(node, into, out_of, props, has))
         if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
             children.append(node.node_tree)
     return gt, children
@@ -147,10 +158,11 @@ def gather(materials=(), groups=(), props: Collection[str] | None = None) -> Tre
     props = sorted(default_props() if props is None else props)
     out: Trees = {}
     work: list = []
+    has: dict[str, list[str]] = {}
     for mat in materials:
         if mat.node_tree is None:
             continue
-        gt, children = gather_tree(mat.node_tree, mat.name, "material", _custom(mat), props)
+        gt, children = gather_tree(mat.node_tree, mat.name, "material", _custom(mat), props, has)
         out[f"material:{mat.name}"] = gt
         work.extend(children)
     work.extend(groups)
@@ -158,7 +170,7 @@ def gather(materials=(), groups=(), props: Collection[str] | None = None) -> Tre
         group = work.pop()
         if group.name in out:
             continue
-        gt, children = gather_tree(group, group.name, "group", _custom(group), props)
+        gt, children = gather_tree(group, group.name, "group", _custom(group), props, has)
         out[group.name] = gt
         work.extend(children)
     return out

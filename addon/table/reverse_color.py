@@ -14,14 +14,17 @@ its SVM kernel, up to float rounding) unless a note says otherwise:
   division by zero here (warned when From Min = From Max).
 - Color Ramp, RGB / Float / Vector Curves: Cycles doesn't evaluate these nodes, it bakes them into tables of
   reverse_graph.TABLE_SIZE samples and looks the tables up; the same lookup here is a chain of mix nodes
-  (ifgreatereq for a constant ramp) over the table's knots, so every interpolation is exact to the table.
+  (ifgreatereq for a constant ramp) over the table's knots, exact to the table. A smooth ramp (Ease, Cardinal,
+  B-spline: one cubic between each pair of stops) is instead its polynomial pieces evaluated at the two table
+  entries around the position and mixed, as Cycles interpolates: within reverse_graph.PIECE_BOUND (2e-6) of
+  every entry, with a few dozen nodes where the chain takes three per entry; the cheaper form is written.
   The table comes from gather (``GNode.lut``, see LUT_FIELD); without it these nodes stay unsupported.
 """
 
 from __future__ import annotations
 
 from ..exp.records import GNode
-from .reverse_graph import Graph, piecewise_linear, stepwise
+from .reverse_graph import Graph, grid_lookup, knots, pieces_cost, piecewise_linear, polynomial_pieces, stepwise
 from .reverse_nodes import Expansion, Feed, _unit, linked, sock, val, value_of
 
 # The optional record field the table mappings read: ``getattr(node, LUT_FIELD)``, a dict (see ``_lut``).
@@ -255,8 +258,8 @@ def _triple(v) -> tuple:
 # -- Color Ramp and curves: Cycles' tables -------------------------------------------------------------------
 def _lut(node: GNode) -> dict | None:
     """The node's table as gather records it (LUT_FIELD): ``samples`` (reverse_graph.TABLE_SIZE tuples, Cycles'
-    table), ``interpolate`` (Color Ramp: interpolation != CONSTANT), for curves ``min_x``/``max_x`` and
-    ``extrapolate``."""
+    table), ``interpolate`` (Color Ramp: interpolation != CONSTANT), ``interpolation`` and ``stops`` (its mode
+    and stop positions), for curves ``min_x``/``max_x`` and ``extrapolate``."""
     lut = getattr(node, LUT_FIELD, None)
     if not isinstance(lut, dict) or len(lut.get("samples") or ()) < 2:
         return None
@@ -270,14 +273,35 @@ def color_ramp(node: GNode) -> Expansion | None:
     g = Graph(node)
     samples = [tuple(float(c) for c in s) for s in lut["samples"]]
     x = g.add("ND_multiply_float", in1=g.add("ND_clamp_float", **{"in": sock("Fac")}), in2=val(len(samples) - 1.0))
-    lookup = piecewise_linear if lut.get("interpolate", True) else stepwise
     outputs: dict[str, Feed] = {}
     color, alpha = node.output("Color"), node.output("Alpha")
     if color is None or color.from_kind or not (alpha is not None and alpha.from_kind):
-        outputs["Color"] = lookup(g, x, samples, "color3")
+        outputs["Color"] = _ramp_lookup(g, x, [s[:3] for s in samples], lut, "color3")
     if alpha is not None and alpha.from_kind:
-        outputs["Alpha"] = lookup(g, x, [(s[3] if len(s) > 3 else 1.0,) for s in samples], "float")
+        outputs["Alpha"] = _ramp_lookup(g, x, [(s[3] if len(s) > 3 else 1.0,) for s in samples], lut, "float")
     return g.expansion(outputs)
+
+
+_CLAMPED = frozenset({"B_SPLINE", "CARDINAL"})  # Blender clamps these ramps' colours to [0, 1]
+_FEW_NODES = 96  # pieces this cheap beat any chain over a smooth ramp's table (three nodes per knot kept)
+
+
+def _ramp_lookup(g: Graph, x: Feed, samples: list[tuple[float, ...]], lut: dict, mtype: str) -> Feed:
+    """The cheaper of two forms of Cycles' lookup: the polynomial pieces between the stops (reverse_graph.
+    grid_lookup, within PIECE_BOUND of every table entry) or the chain over the table's knots (exact)."""
+    interpolation = lut.get("interpolation")
+    if not lut.get("interpolate", True):
+        return stepwise(g, x, samples, mtype)
+    if interpolation == "LINEAR":  # few knots: two around each stop
+        return piecewise_linear(g, x, samples, mtype)
+    clamped = interpolation in _CLAMPED
+    pieces = polynomial_pieces(samples, lut.get("stops") or (), clamped)
+    # A smooth ramp's chain keeps nearly every entry (three nodes each): only many short pieces (stops closer
+    # than a few entries) can cost more, and only then is the chain's (slower) knot search worth making.
+    cost = pieces_cost(pieces, clamped) if pieces is not None else 0
+    if pieces is not None and (cost <= _FEW_NODES or cost < 3 * (len(knots(samples)) - 1)):
+        return grid_lookup(g, x, pieces, mtype, clamped)
+    return piecewise_linear(g, x, samples, mtype)
 
 
 def _curve_x(g: Graph, coord: Feed, lut: dict) -> Feed:
