@@ -12,11 +12,12 @@ Sockets are named by identifier (``Value_001``, ``A_Color``), never by display n
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 from ...mtlx_core.model import NodeDef
-from ...mtlx_core.values import Value
+from ...mtlx_core.values import MtlxValueError, Value, parse_value
+from .types import SHADER_SOCKET, socket_type, to_socket_value
 
 SocketRef = tuple[str, str]  # (node key inside the recipe, socket identifier)
 PropValue = str | float | int | bool  # an RNA property of a recipe node (operation, data_type, label, …)
@@ -174,8 +175,32 @@ def recipe_for(nodedef: NodeDef) -> Recipe | None:
     recipe = next((r for lift in _LIFTS if (r := lift(nodedef)) is not None), None)
     if recipe is None and entry is not None:
         recipe = entry.recipe(nodedef)
+    if recipe is not None and recipe.is_single and not recipe.hook:
+        recipe = _with_nodedef_defaults(recipe, nodedef)
     _RECIPES[id(nodedef)] = (nodedef, recipe)
     return recipe
+
+
+def _with_nodedef_defaults(recipe: Recipe, nd: NodeDef) -> Recipe:
+    """A one-node recipe is a bare Blender node, whose inputs the document leaves unset keep the socket's own
+    default; that must be the nodedef's (plus's ``mix`` defaults to 1, the Vector Math socket it feeds to 0). So
+    every mapped input the recipe doesn't fix is fixed to its nodedef default (tests/bpy/test_recipe_defaults.py
+    checks them all against Blender's sockets)."""
+    node = recipe.nodes[0]
+    extra: dict[str, Value] = {}
+    for name, ((_, ident),) in recipe.inputs.items():
+        port = nd.input(name)
+        if ident in node.defaults or port is None or "value" not in port.attrs or port.get("defaultgeomprop"):
+            continue
+        if socket_type(port.type) in (None, SHADER_SOCKET):
+            continue
+        try:
+            extra[ident] = to_socket_value(port.type, parse_value(port.type, port.attrs["value"]))
+        except MtlxValueError:
+            continue
+    if not extra:
+        return recipe
+    return replace(recipe, nodes=(replace(node, defaults=MappingProxyType({**node.defaults, **extra})),))
 
 
 _loaded = False
