@@ -42,6 +42,10 @@ class ImportOptions:
     search_paths: tuple[str, ...] = ()  # extra MaterialX library folders (definitions, includes)
     texture_paths: tuple[str, ...] = ()  # extra folders to look for textures in
     strict: bool = False  # refuse not-quite-XML instead of reading it with a warning
+    # Linear image lookups: "blender", one Image Texture node filtered by the renderer (Eevee's filter differs
+    # from Cycles'), or "exact", bilinear filtering and colour decode in nodes, alike in Cycles, Eevee and
+    # MaterialX (imp/filtering.py, table/image_exact.py).
+    image_filtering: str = "blender"
 
 
 @dataclass

@@ -17,12 +17,15 @@ Which graphs: every value-typed library nodedef whose import has no placeholder 
 fidelity.nodedef_document), then every value output of the nested samples' top-level nodegraphs. ``--subset``
 takes the samples plus one or two nodedefs of a dozen families, for the CI test. The core evaluates image
 lookups too (mtlx_core/image_eval.py), so the image sample and the image nodedefs get an ``eevee_vs_eval``; why
-Eevee's Linear image filtering differs here is in fidelity/known_differences.md §5.
+Eevee's Linear image filtering differs here is in fidelity/known_differences.md §5. The samples are imported a
+second time with ``image_filtering="exact"`` (the recipe that filters in nodes, table/image_exact.py) and shown
+in the same mosaics, so both imports are measured from the one shader compile: ``samples_exact``.
 
 DIR/report.json::
 
     {"nodedefs": {ND: {"eevee_vs_cycles", "eevee_vs_eval", "cycles_vs_eval", "agrees"}},
      "samples": {"file:graph/output": {... same keys ...}},
+     "samples_exact": {"file:graph/output": {... same keys, imported with image_filtering="exact" ...}},
      "summary": {"compared", "agree", "materials", "seconds", "eevee_seconds", "cycles_seconds", ...}}
 
 DIR/contact_sheet.png shows, per mosaic, Eevee | Cycles | |difference| x 100.
@@ -223,7 +226,8 @@ def nodedef_cases(lib, only: list[str], subset: bool, work: Path) -> tuple[list[
     return cases, skipped
 
 
-def sample_cases(lib) -> list[Case]:
+def sample_cases(lib, image_filtering: str = "blender") -> list[Case]:
+    from mtlx_bridge.addon.context import ImportOptions
     from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.evaluate import Evaluator
     from mtlx_bridge.mtlx_core.read import read_file
@@ -234,7 +238,7 @@ def sample_cases(lib) -> list[Case]:
         if not outputs:
             continue
         with captured_fd(1), captured_fd(2):
-            _report, result = import_materialx(str(path))
+            _report, result = import_materialx(str(path), ImportOptions(image_filtering=image_filtering))
         evaluator = Evaluator(read_file(path), lib)
         for opath, otype in outputs:
             group = result.groups.get(opath.rsplit("/", 1)[0]) if result is not None else None
@@ -324,14 +328,16 @@ def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str]) -> d
 
     lib = load_library()
     samples = sample_cases(lib)
+    exact = sample_cases(lib, "exact")
     nodedefs, skipped = nodedef_cases(lib, only, subset, work)
     timing = {"cycles_seconds": 0.0, "eevee_seconds": 0.0, "materials": 0}
-    sheet = measure(samples + nodedefs, inst, tiles, work, timing)
+    sheet = measure(samples + exact + nodedefs, inst, tiles, work, timing)
     contact_sheet(sheet, out / "contact_sheet.png")
     compared = [c for c in nodedefs if c.result]
     report = {
         "nodedefs": {c.key: c.result for c in compared},
         "samples": {c.key: c.result for c in samples},
+        "samples_exact": {c.key: c.result for c in exact},
         "not_compared": skipped,
         "summary": {
             "compared": len(compared),
@@ -339,6 +345,8 @@ def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str]) -> d
             "samples": len(samples),
             "samples_within_eval": _within(samples, "eevee_vs_eval"),
             "samples_cycles_within_eval": _within(samples, "cycles_vs_eval"),
+            "samples_exact_within_eval": _within(exact, "eevee_vs_eval"),
+            "samples_exact_cycles_within_eval": _within(exact, "cycles_vs_eval"),
             "tolerance": TOLERANCE,
             "tiles": tiles, "tile_px": tile_px,
             "materials": timing["materials"],
@@ -356,6 +364,10 @@ def _within(cases: list[Case], key: str) -> int:
     return sum(1 for c in cases if c.result.get(key) is not None and c.result[key] <= TOLERANCE)
 
 
+def _fmt(value: float | None) -> str:
+    return "not evaluated" if value is None else f"{value:.3g}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", required=True, type=Path)
@@ -367,9 +379,14 @@ def main(argv: list[str] | None = None) -> int:
     report = run(args.out, args.subset, args.tiles, args.tile_px, [n for n in args.only.split(",") if n])
     s = report["summary"]
     print(f"eevee: {s['agree']}/{s['compared']} nodedefs within {TOLERANCE} of Cycles; samples within eval: "
-          f"{s['samples_within_eval']}/{s['samples']} (Cycles {s['samples_cycles_within_eval']}/{s['samples']}); "
+          f"{s['samples_within_eval']}/{s['samples']} (Cycles {s['samples_cycles_within_eval']}/{s['samples']}), "
+          f"with exact image filtering {s['samples_exact_within_eval']}/{s['samples']} "
+          f"(Cycles {s['samples_exact_cycles_within_eval']}/{s['samples']}); "
           f"{s['materials']} mosaics, Eevee {s['eevee_seconds']} s, "
           f"Cycles {s['cycles_seconds']} s, total {s['seconds']} s")
+    for key, value in report["samples_exact"].items():
+        print(f"  {key}: Eevee vs eval {_fmt(report['samples'].get(key, {}).get('eevee_vs_eval'))} (blender "
+              f"filtering), {_fmt(value['eevee_vs_eval'])} (exact)")
     worst = sorted(((k, v) for k, v in {**report["samples"], **report["nodedefs"]}.items() if not v["agrees"]),
                    key=lambda kv: -kv[1]["eevee_vs_cycles"])
     for key, value in worst[:20]:

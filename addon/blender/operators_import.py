@@ -29,7 +29,7 @@ from bpy.props import BoolProperty, CollectionProperty, FloatVectorProperty, Str
 from bpy_extras.io_utils import ImportHelper
 
 from ..context import DOCUMENT_KEY, ImportOptions, ImportReport, is_top_level
-from .preferences import import_options_from
+from .preferences import image_filtering, import_options_from, preferences
 
 if TYPE_CHECKING:  # the builder loads the whole table: not at registration
     from ..imp.builder import BuildResult
@@ -294,6 +294,11 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
         name="Strict", default=False,
         description="Refuse not-quite-XML that MaterialX's own reader accepts and values that don't parse, "
                     "instead of reading them with a warning (a bad value leaves its input at the default)")
+    exact_image_filtering: BoolProperty(  # type: ignore[valid-type]
+        name="Exact Image Filtering", default=False, options={"SKIP_SAVE"},
+        description="Filter Linear images in nodes (four Closest lookups, the colour decode after the blend), "
+                    "the same in Cycles, Eevee and MaterialX, instead of one editable Image Texture node "
+                    "(starts from the add-on preference)")
     assign_to_object: StringProperty(  # type: ignore[valid-type]
         name="Assign to Object", default="", options={"SKIP_SAVE"},
         description="Object that gets the first imported material in its active slot "
@@ -308,10 +313,13 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
         layout = self.layout
         layout.use_property_split = True
         layout.prop(self, "strict")
+        layout.prop(self, "exact_image_filtering")
         layout.prop_search(self, "assign_to_object", bpy.data, "objects")
 
     def invoke(self, context, event):
         props = self.properties
+        if not props.is_property_set("exact_image_filtering"):  # the dialog's checkbox shows the preference
+            self.exact_image_filtering = image_filtering(self, preferences(context)) == "exact"
         if props.is_property_set("filepath") or props.is_property_set("directory"):
             # Drag and drop (the FileHandler) or a script passing a file: aim at what is under the cursor.
             self.aim_drop(context, event)

@@ -79,6 +79,14 @@ class MaterialXPreferences(bpy.types.AddonPreferences):
     texture_paths: CollectionProperty(  # type: ignore[valid-type]
         type=MATERIALX_PG_path, name="Texture Folders",
         description="Extra folders searched for textures a document names but that are not beside it")
+    image_filtering: EnumProperty(  # type: ignore[valid-type]
+        name="Image Filtering", default="blender",
+        description="How imported Linear image lookups filter (the import dialog's Exact Image Filtering starts "
+                    "from this)",
+        items=(("blender", "Blender", "One Image Texture node, filtered by the renderer; Eevee's Linear filter "
+                                      "differs from Cycles' and MaterialX's"),
+               ("exact", "Exact", "Bilinear filtering and the colour decode in nodes (four Closest lookups): the "
+                                  "same in Cycles, Eevee and MaterialX")))
     export_surface: EnumProperty(  # type: ignore[valid-type]
         name="Surface Model", default="open_pbr",
         description="MaterialX surface shader a Principled BSDF is exported as",
@@ -101,6 +109,7 @@ class MaterialXPreferences(bpy.types.AddonPreferences):
                 row.prop(item, "path", text="")
                 op = row.operator(MATERIALX_OT_path_remove.bl_idname, text="", icon="X")
                 op.kind, op.index = kind, index
+        layout.column(heading="Import Defaults").prop(self, "image_filtering")
         col = layout.column(heading="Export Defaults")
         col.prop(self, "export_surface")
         col.prop(self, "export_flatten")
@@ -126,7 +135,16 @@ def import_options_from(operator: bpy.types.Operator, context: bpy.types.Context
         search_paths=_folders(prefs.library_paths) if prefs else (),
         texture_paths=_folders(prefs.texture_paths) if prefs else (),
         strict=bool(getattr(operator, "strict", False)),
+        image_filtering=image_filtering(operator, prefs),
     )
+
+
+def image_filtering(operator: bpy.types.Operator, prefs: MaterialXPreferences | None) -> str:
+    """The operator's Exact Image Filtering where it was set (the dialog, a script), else the preference."""
+    props = getattr(operator, "properties", None)
+    if props is not None and props.is_property_set("exact_image_filtering"):
+        return "exact" if operator.exact_image_filtering else "blender"
+    return prefs.image_filtering if prefs is not None else "blender"
 
 
 @dataclass(frozen=True)

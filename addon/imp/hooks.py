@@ -34,7 +34,9 @@ from ..table.families.color import FRAME_HOOK, TIME_HOOK
 from ..table.families.geometry import BLENDER_SPACE, SPACE_HOOK
 from ..table.families.math_more import TRANSFORM_HOOK
 from ..table.families.shading import HOOK as SHADING_HOOK
+from ..table.image_exact import EXACT_HOOK
 from ..table.images import EXTENSIONS, INTERPOLATIONS
+from . import image_exact
 from .plan import NodePlan
 from .sockets import set_socket_value
 
@@ -122,28 +124,38 @@ _TILE_TOKENS = ("<UDIM>", "<UVTILE>")
 _TILE_PATTERNS = {"<UDIM>": r"\d{4}", "<UVTILE>": r"u\d+_v\d+"}
 
 
-def _image(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
+def _image(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext, exact: bool = False) -> None:
     """Load the file, then colour space, extension and interpolation. A file that isn't there (or no file)
     renders the node's ``default`` value, as MaterialX does (``default_image``); the document's file name stays
-    in the node's record, so export writes the ``<image>`` as it was read."""
+    in the node's record, so export writes the ``<image>`` as it was read. ``exact``: the node is the exact
+    recipe's group (table/image_exact.py), whose per-image copy image_exact.configure sets; an sRGB file is
+    loaded as Non-Color and decoded in its nodes, after the blend."""
     where = _where(plan_node, node)
     record = _strings(plan_node).get("file") or {}
     value = record.get("value") or ""
     out_type = (plan_node.interface[1].get("out") if plan_node.interface else None) or "color3"
-    image, looked = _load_image(value, record, out_type, where, ctx) if value else (None, "")
+    image, looked, decode = _load_image(value, record, out_type, where, ctx, exact) if value else (None, "", False)
+    u, v = _string(plan_node, "uaddressmode", "periodic"), _string(plan_node, "vaddressmode", "periodic")
     if image is None:
         image = default_image(node, plan_node, out_type, value, looked, where, ctx)
         extension = "EXTEND"  # one pixel: every lookup is the default, whatever the address mode says
+        u = v = "clamp"
     else:
-        extension = _extension(plan_node, where, ctx)
+        extension = _extension(plan_node, where, ctx, exact)
     filtertype = _string(plan_node, "filtertype", "linear")
     interpolation = INTERPOLATIONS.get(filtertype)
     if interpolation is None:
         ctx.warn(f"{where}: filtertype '{filtertype}' unknown; linear used")
-        interpolation = "Linear"
+        filtertype, interpolation = "linear", "Linear"
     for unsupported in ("layer", "framerange"):
         if _string(plan_node, unsupported):
             ctx.warn(f"{where}: image {unsupported} '{_string(plan_node, unsupported)}' is not applied")
+    if exact:
+        # Like the extension, the constant border comes from u's mode where the axes differ (warned above).
+        constant = (u == "constant", v == "constant") if extension == "CLIP" else (False, False)
+        key = f"exact|{image.name}|{extension}|{filtertype}|{int(constant[0])}{int(constant[1])}|{int(decode)}"
+        _variant(node, key, lambda tree: image_exact.configure(tree, image, extension, filtertype, constant, decode))
+        return
 
     def configure(tex) -> None:
         tex.image = image
@@ -157,7 +169,11 @@ def _image(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> Non
     _variant(node, key, lambda tree: configure(tree.nodes["tex"]))
 
 
-def _extension(plan_node, where: str, ctx: ImportContext) -> str:
+def _image_exact(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
+    _image(node, plan_node, ctx, exact=True)
+
+
+def _extension(plan_node, where: str, ctx: ImportContext, exact: bool = False) -> str:
     u = _string(plan_node, "uaddressmode", "periodic")
     v = _string(plan_node, "vaddressmode", "periodic")
     if u != v:
@@ -167,7 +183,7 @@ def _extension(plan_node, where: str, ctx: ImportContext) -> str:
     if extension is None:
         ctx.warn(f"{where}: address mode '{u}' unknown; periodic used")
         return "REPEAT"
-    if u == "constant" or v == "constant":
+    if (u == "constant" or v == "constant") and not (exact and _string(plan_node, "filtertype") != "cubic"):
         entry = plan_node.values.get("default")
         if entry is not None and any(float(c) != 0.0 for c in _components(entry[1])):
             ctx.warn(f"{where}: outside the image Blender's CLIP gives 0, not the `default` value")
@@ -178,20 +194,29 @@ def _components(value) -> tuple:
     return tuple(value) if isinstance(value, (tuple, list)) else (value,)
 
 
-def _load_image(value: str, record: dict, out_type: str, where: str, ctx: ImportContext):
+def _load_image(value: str, record: dict, out_type: str, where: str, ctx: ImportContext, exact: bool = False):
+    """(image or None, the path looked for, whether the nodes decode sRGB). ``exact``: an sRGB file loads as
+    Non-Color, its decode done in the exact recipe's nodes after the blend; a linear colour space loads as it
+    is (a matrix commutes with the blend); another curve (Display P3) is decoded per texel, before the blend."""
     path, found = _resolve(value, record, ctx)
     if "[" in value and "]" in value:
         ctx.warn(f"{where}: file name '{value}' may hold unresolved MaterialX tokens ([name])")
     colorspace, reason = image_colorspace(out_type, record.get("colorspace"), _available_colorspaces(ctx))
     if colorspace is None:
         ctx.warn(f"{where}: {reason}")
+    decode = exact and colorspace == "sRGB"
+    if decode:
+        colorspace = _data_colorspace(ctx)
+    elif exact and colorspace == "Display P3":
+        ctx.warn(f"{where}: exact image filtering decodes Display P3 texels before the blend (only sRGB is "
+                 "decoded in nodes)")
     if not found:
-        return None, path  # the caller renders the node's default
+        return None, path, False  # the caller renders the node's default
     tiled = any(t in path for t in _TILE_TOKENS)
     requested = record.get("colorspace") or ""
     image = _existing(path, colorspace, requested, tiled)
     if image is not None:
-        return image, path
+        return image, path, decode
     image = bpy.data.images.load(found, check_existing=False)
     if tiled:
         image.source = "TILED"  # Blender finds the other tiles and puts the token back in filepath
@@ -199,7 +224,7 @@ def _load_image(value: str, record: dict, out_type: str, where: str, ctx: Import
         image.colorspace_settings.name = colorspace
     image["mtlx_file"] = value
     image["mtlx_colorspace"] = requested
-    return image, path
+    return image, path, decode
 
 
 def default_image(node: bpy.types.Node, plan_node: NodePlan, out_type: str, file: str, looked: str, where: str,
@@ -429,6 +454,7 @@ HOOKS: dict[str, Hook] = {
     SPACE_HOOK: _space,
     "geomprop": _geomprop,
     "image": _image,
+    EXACT_HOOK: _image_exact,
     FRAME_HOOK: _frame_driver,
     TIME_HOOK: _time_driver,
     SHADING_HOOK: _shading,

@@ -25,6 +25,7 @@ from ...mtlx_core.read import read_file
 from ...mtlx_core.upgrade import upgrade_document
 from ...mtlx_core.validate import validate_document
 from ..context import ImportContext, ImportOptions, ImportReport, Progress, is_shared_group, is_top_level
+from .filtering import apply_image_filtering
 from .plan import plan_document
 from .source import record_source
 
@@ -67,6 +68,7 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     progress(0.2, "planning")
     ctx.document = doc
     plan = plan_document(doc, library)
+    report.info += apply_image_filtering(plan, options)  # the image recipe the options ask for
     # A bad value validation reported already (with its line) is not reported again by the plan skipping it.
     reported = {(i.file, i.line, i.name_path) for i in issues if i.code == "bad-value"}
     plan_issues = [i for i in plan.issues if i.code != "bad-value" or (i.file, i.line, i.name_path) not in reported]

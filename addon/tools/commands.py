@@ -34,6 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true",
                    help="refuse not-quite-XML and values that don't parse (by default each is a warning naming "
                         "its line, and a bad value leaves the input at its default)")
+    p.add_argument("--image-filtering", choices=("blender", "exact"), default="blender",
+                   help="Linear image lookups: one Image Texture node filtered by the renderer (blender), or "
+                        "bilinear filtering and the colour decode in nodes, alike in Cycles, Eevee and MaterialX "
+                        "(exact)")
 
     p = sub.add_parser("export", help="export materials and node groups of a .blend to MaterialX")
     p.add_argument("blend", metavar="IN.blend")
@@ -107,8 +111,11 @@ def _import(args: argparse.Namespace) -> int:
     documents = _documents(args)
     if documents is None:
         return EXIT_ERRORS
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    options = ImportOptions(search_paths=tuple(args.search_path), strict=args.strict)
+    # An empty scene from the factory startup file. read_factory_settings gives the same data but also resets
+    # the preferences and re-registers every add-on (Cycles among them): 0.7 of its 0.9 s on bpy 5.3.1.
+    bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
+    options = ImportOptions(search_paths=tuple(args.search_path), strict=args.strict,
+                            image_filtering=args.image_filtering)
     reports, results = [], []
     for document in documents:
         report, result = import_materialx(str(document), options)

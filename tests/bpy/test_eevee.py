@@ -16,11 +16,12 @@ from .harness import ROOT
 
 pytestmark = pytest.mark.slow
 
-# Measured differences, recorded in fidelity/known_differences.md §5: Eevee's Linear image lookups here go
-# through the software OpenGL's anisotropic filter (an elliptical weighted average, about a texel of Gaussian
-# blur even when magnified) and decode sRGB texels before filtering; Cycles and the core filter bilinearly and
-# convert after (0.115 on the image sample). Only Eevee's comparisons are waived for these: the core's
-# evaluation and Cycles' render of them are still checked.
+# Measured differences, recorded in fidelity/known_differences.md §5: with the default image filtering, Eevee's
+# Linear image lookups here go through the software OpenGL's anisotropic filter (an elliptical weighted average,
+# about a texel of Gaussian blur even when magnified) and decode sRGB texels before filtering; Cycles and the core
+# filter bilinearly and convert after (0.115 on the image sample). Only Eevee's comparisons of the default import
+# are waived for these: the core's evaluation and Cycles' render of them are still checked, and the samples
+# imported with image_filtering="exact" are all checked in Eevee too.
 KNOWN = {"nested_inherited_image.mtlx:textureNG/out"}
 TOLERANCE = 1e-3  # Eevee's film holds half floats (relative above 1)
 
@@ -46,6 +47,17 @@ def test_samples_render_in_eevee_as_the_core_evaluates(report):
             continue
         assert entry["eevee_vs_eval"] <= TOLERANCE, (key, entry)
         assert entry["eevee_vs_cycles"] <= TOLERANCE, (key, entry)
+
+
+def test_exact_image_filtering_renders_every_sample_in_eevee_as_the_core_evaluates(report):
+    exact = report["samples_exact"]
+    assert set(exact) == set(report["samples"])
+    for key, entry in exact.items():  # the image sample included: no waiver with the exact recipe
+        assert entry["eevee_vs_eval"] is not None and entry["eevee_vs_eval"] <= TOLERANCE, (key, entry)
+        assert entry["cycles_vs_eval"] <= TOLERANCE, (key, entry)
+        assert entry["eevee_vs_cycles"] <= TOLERANCE, (key, entry)
+    for key in KNOWN:  # the default import's difference stays measured and reported
+        assert report["samples"][key]["eevee_vs_eval"] is not None, report["samples"][key]
 
 
 def test_mapped_families_agree_with_cycles(report):

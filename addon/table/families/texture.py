@@ -24,7 +24,8 @@ def _image(nd: NodeDef) -> Recipe | None:
     color3/vector3 read the Color output as is (colour -> vector links copy the three channels). color4 and
     vector4 lose their 4th channel like every color4/vector4 link (types.py). float takes the red channel and
     vector2 red and green with z = 0, through Separate/Combine nodes, since Blender's implicit colour -> float
-    conversion is a luminance. The multi-node variants key the texture node "tex" for the hook.
+    conversion is a luminance. The multi-node variants key the texture node "tex" for the hook. The import
+    option ``image_filtering="exact"`` gives Linear images table/image_exact.py's recipe instead (imp/filtering.py).
     """
     out = port_types(nd)[1].get("out")
     if out in ("color3", "color4", "vector3", "vector4"):
