@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from bench.png_writer import flat_png
 from tests.bpy.harness import bridge, reset_blender
-from tests.bpy.test_library import DOC, _png
+from tests.bpy.test_library import DOC
 from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.bpy
 def _zip(path: Path, name: str = "Oak", escape: bool = False) -> Path:
     with zipfile.ZipFile(path, "w") as z:
         z.writestr(f"{name}/{name}.mtlx", DOC.format(name=name))
-        z.writestr(f"{name}/textures/{name}.png", _png((200, 120, 40)))
+        z.writestr(f"{name}/textures/{name}.png", flat_png((200, 120, 40), 4))
         if escape:
             z.writestr("../outside.txt", "must not be written")
     return path
