@@ -8,8 +8,12 @@ and exports it again. Both run as scripts (``python bench/import.py``), so this 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -34,13 +38,39 @@ def arguments(doc: str, repeat_help: str = "runs of each measurement") -> argpar
 
 def timed(fn: Callable[[], object], fresh_scene: bool = False) -> float:
     """Seconds one call takes; ``fresh_scene``: reset Blender to an empty factory scene first (not timed)."""
+    return measured(fn, fresh_scene)[0]
+
+
+def measured(fn: Callable[[], object], fresh_scene: bool = False) -> tuple[float, float]:
+    """Wall and CPU seconds of one call (``fresh_scene`` as in ``timed``). CPU time is the steadier figure on a
+    machine other work shares: it leaves out the time this process waited for a core."""
     if fresh_scene:
         import bpy
 
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     fn()
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def load_average() -> str:
+    """The 1/5/15-minute load averages, printed with every measurement (the machine's other work shows here)."""
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+@contextlib.contextmanager
+def busy_core(enabled: bool = True) -> Iterator[None]:
+    """A second process spinning on one core for the duration (a loaded machine, made on purpose)."""
+    if not enabled:
+        yield
+        return
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        yield
+    finally:
+        spinner.kill()
+        spinner.wait()
 
 
 # -- the nested benchmark document ------------------------------------------------------------------------------

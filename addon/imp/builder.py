@@ -1,8 +1,10 @@
 """Build an ImportPlan with bpy: node groups innermost first, then materials that instance them.
 
 Every RNA write costs time proportional to the tree being edited and to every tree using it (shared FACTS),
-so each tree is finished before anything instances it, locations are written in one ``foreach_set``, and
-recipe groups are built once per nodedef and shared.
+so every group's interface is made before any group node exists, each tree is finished before anything
+instances it, a node's input values are written in one ``foreach_set`` (sockets.write_inputs) and its links
+after all the tree's nodes, locations are written in one ``foreach_set`` per tree, and recipe groups are built
+once per nodedef and shared. bench/import.py measures the result against raw bpy.
 
 Blender saves only datablocks that have users (shared FACTS): ``keep_built`` gives the materials and top-level
 groups a build made a fake user, so they survive a save before anything uses them (nested and shared groups
@@ -24,14 +26,16 @@ from ..table.types import socket_type
 from . import hooks
 from .layout import layout_tree
 from .plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, TreePlan
-from .sockets import by_identifier, set_socket_value
+from .sockets import SocketLayout, by_identifier, set_socket_value, socket_layout, write_inputs
 
 
 @dataclass
 class BuiltNode:
     node: bpy.types.Node
-    inputs: dict[str, list[bpy.types.NodeSocket]] = field(default_factory=dict)  # MaterialX input -> Blender sockets
-    outputs: dict[str, bpy.types.NodeSocket] = field(default_factory=dict)  # MaterialX output -> Blender socket
+    # Sockets by index into node.inputs / node.outputs: a socket proxy is made only for the links that need it.
+    inputs: dict[str, list[int]] = field(default_factory=dict)  # MaterialX input -> Blender input sockets
+    outputs: dict[str, int] = field(default_factory=dict)  # MaterialX output -> Blender output socket
+    layout: SocketLayout | None = None
 
 
 @dataclass
@@ -54,11 +58,20 @@ class TreeBuilder:
         self._recipe_groups: dict[str, tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]] = {}
         # (node type, socket) this Blender lacks and (nodedef, render gap), each reported once
         self._missing: set[tuple[str, str]] = set()
-        # group name -> how many levels of groups it holds, itself included (recipe groups and placeholders: 1)
+        # plan key -> how many levels of groups the group holds, itself included (recipe groups and placeholders: 1)
         self._levels: dict[str, int] = {}
+        self._checked: set[int] = set()  # ids of the recipes whose sockets were checked against this Blender's node
+        # (node type, node group, inputs, outputs) -> the node's socket layout, read once
+        self._layouts: dict[tuple[str, int, int, int], SocketLayout] = {}
 
     def build(self, progress: Progress) -> BuildResult:
         count = len(self.plan.trees)
+        # Every group and its interface first, while no group node exists: an interface edit costs time in
+        # proportion to the group nodes already nesting other groups (bpy 5.3.1: 2 ms per socket beside a chain of
+        # 1,000 nested groups, 0.1 ms beside 1,000 groups nothing uses yet). Trees are then filled innermost first.
+        for tree_plan in self.plan.trees:
+            if tree_plan.kind != "material":
+                self._declare_group(tree_plan)
         for i, tree_plan in enumerate(self.plan.trees):
             if i % 8 == 0:
                 progress(i / count, f"building {tree_plan.name}")
@@ -75,7 +88,8 @@ class TreeBuilder:
         limit = compat.max_group_nesting()
         if limit is None or not self._levels:
             return
-        name, deepest = max(self._levels.items(), key=lambda item: item[1])
+        key, deepest = max(self._levels.items(), key=lambda item: item[1])
+        name = self._interfaces[key][0].name if key in self._interfaces else key
         if deepest > limit:
             self.ctx.warn(f"node group '{name}' nests {deepest} levels of groups; Cycles in this Blender "
                           f"({'.'.join(map(str, compat.version()))}) evaluates at most {limit} and renders the "
@@ -100,7 +114,8 @@ class TreeBuilder:
             in_ids[sp.name] = item.identifier
         return group, in_ids, out_ids
 
-    def _build_group(self, tp: TreePlan) -> None:
+    def _declare_group(self, tp: TreePlan) -> None:
+        """A plan group and its interface, still empty (``_build_group`` fills it)."""
         group, in_ids, out_ids = self._new_group(tp.name, tp.inputs, tp.outputs)
         for key, value in tp.props.items():
             group[key] = value
@@ -108,21 +123,25 @@ class TreeBuilder:
         self.result.groups[tp.key] = group
         if group.name != tp.name and not is_shared_group(tp.key):
             self.result.renamed[tp.name] = group.name
+
+    def _build_group(self, tp: TreePlan) -> None:
+        group, in_ids, out_ids = self._interfaces[tp.key]
         if tp.props.get("mtlx_placeholder"):
             self._fill_placeholder(group, in_ids, out_ids)
-            self._levels[group.name] = 1
+            self._levels[tp.key] = 1
             return
         gin = group.nodes.new("NodeGroupInput")
         gout = group.nodes.new("NodeGroupOutput")
-        io = {GROUP_INPUT: BuiltNode(gin, outputs={n: s for n, s in self._map_ids(gin.outputs, in_ids).items()}),
-              GROUP_OUTPUT: BuiltNode(gout, inputs={n: [s] for n, s in self._map_ids(gout.inputs, out_ids).items()})}
+        io = {GROUP_INPUT: BuiltNode(gin, outputs=self._map_indices(gin.outputs, in_ids)),
+              GROUP_OUTPUT: BuiltNode(gout, inputs={n: [i] for n, i in self._map_indices(gout.inputs,
+                                                                                          out_ids).items()})}
         self._fill(group, tp, io)
-        self._levels[group.name] = 1 + self._inner_levels(io)
+        self._levels[tp.key] = 1 + self._inner_levels(tp)
 
-    def _inner_levels(self, built: dict[str, BuiltNode]) -> int:
-        """The deepest nesting among the group nodes a tree just got (every child group is built before)."""
-        return max((self._levels.get(b.node.node_tree.name, 1) for b in built.values()
-                    if b.node.bl_idname == "ShaderNodeGroup" and b.node.node_tree is not None), default=0)
+    def _inner_levels(self, tp: TreePlan) -> int:
+        """The deepest nesting among the group nodes of a tree (every group it instances is built before)."""
+        return max((self._levels.get(np_.group, 1) if np_.recipe is None else 1
+                    for np_ in tp.nodes if np_.recipe is None or not np_.recipe.is_single), default=0)
 
     def _build_material(self, tp: TreePlan) -> None:
         mat = bpy.data.materials.new(tp.name)
@@ -140,6 +159,19 @@ class TreeBuilder:
         by_id = by_identifier(sockets)
         return {name: by_id[ident] for name, ident in ids.items() if ident in by_id}
 
+    @staticmethod
+    def _map_indices(sockets, ids: dict[str, str]) -> dict[str, int]:
+        index = {s.identifier: i for i, s in enumerate(sockets)}
+        return {name: index[ident] for name, ident in ids.items() if ident in index}
+
+    def _layout(self, node: bpy.types.Node, group: bpy.types.ShaderNodeTree | None = None) -> SocketLayout:
+        inputs, outputs = node.inputs, node.outputs
+        key = (node.bl_idname, group.as_pointer() if group is not None else 0, len(inputs), len(outputs))
+        layout = self._layouts.get(key)
+        if layout is None:
+            layout = self._layouts[key] = socket_layout(node)
+        return layout
+
     def _fill(self, tree, tp: TreePlan, built: dict[str, BuiltNode], owner=None) -> None:
         linked: dict[str, set[str]] = {}
         for link in tp.links:
@@ -148,12 +180,13 @@ class TreeBuilder:
             built[np_.name] = self._make_node(tree, np_, frozenset(linked.get(np_.name, ())))
         self.result.node_count += len(tp.nodes)
         unlinked: list[str] = []
+        new_link = tree.links.new
         for link in tp.links:
             src = built.get(link.from_node)
             dst = built.get(link.to_node)
-            out_socket = src.outputs.get(link.from_port) if src is not None else None
-            in_sockets = dst.inputs.get(link.to_port, []) if dst is not None else []
-            if out_socket is None or not in_sockets:
+            out_index = src.outputs.get(link.from_port) if src is not None else None
+            in_indices = dst.inputs.get(link.to_port, ()) if dst is not None else ()
+            if out_index is None or not in_indices:
                 # A connection Blender can't draw (a material-typed graph output, a document-level interface
                 # input): the element keeps it, and export writes it back while Blender adds no link there.
                 unlinked.append(f"{link.to_node}.{link.to_port}")
@@ -161,16 +194,20 @@ class TreeBuilder:
                     f"{tp.name}: link {link.from_node}.{link.from_port} -> {link.to_node}.{link.to_port} "
                     "has no Blender socket; kept for export")
                 continue
-            for sock in in_sockets:
-                tree.links.new(out_socket, sock)
+            out_socket = src.node.outputs[out_index]
+            dst_inputs = dst.node.inputs
+            for index in in_indices:
+                new_link(out_socket, dst_inputs[index])
         if unlinked:
             (owner or tree)["mtlx_unlinked"] = json.dumps(unlinked)
         layout_tree(tree, tp, built)
 
     # -- nodes ------------------------------------------------------------------------------------------------
     def _make_node(self, tree, np_: NodePlan, linked: frozenset[str] = frozenset()) -> BuiltNode:
+        # input index -> (MaterialX type, or None for a socket value, value): written at once, after the props
+        pending: dict[int, tuple[str | None, object]] = {}
         if np_.recipe is not None and np_.recipe.is_single:
-            built = self._native(tree, np_.recipe, set(np_.values) | linked)
+            built = self._native(tree, np_.recipe, set(np_.values) | linked, pending)
         elif np_.recipe is not None:
             group, in_ids, out_ids = self._recipe_group(np_)
             built = self._group_node(tree, group, in_ids, out_ids)
@@ -185,9 +222,10 @@ class TreeBuilder:
             node.label = np_.label
         for key, value in np_.props.items():
             node[key] = value if not isinstance(value, dict) else _json(value)
-        for name, (mtype, value) in np_.values.items():
-            for sock in built.inputs.get(name, []):
-                set_socket_value(sock, mtype, value)
+        for name, typed in np_.values.items():
+            for index in built.inputs.get(name, ()):
+                pending[index] = typed
+        write_inputs(node, built.layout, pending)
         if np_.recipe is not None and np_.recipe.hook:
             hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
@@ -203,25 +241,26 @@ class TreeBuilder:
                     self._missing.add((nodedef, reason))
                     self.ctx.warn(f"{np_.name} ({nodedef}): {reason}")
 
-    def _native(self, tree, recipe: Recipe, overridden: set[str]) -> BuiltNode:
-        """A one-node recipe. Its fixed defaults are written only where no value or link replaces them: every
-        socket write updates the whole tree (shared FACTS), and most nodes set or link most inputs."""
+    def _native(self, tree, recipe: Recipe, overridden: set[str], pending: dict[int, tuple]) -> BuiltNode:
+        """A one-node recipe. Its fixed defaults go into ``pending`` only where no value or link replaces them."""
         spec = recipe.nodes[0]
         node = tree.nodes.new(spec.bl_idname)
         _set_props(node, spec.props)
-        ins = self._present(node, by_identifier(node.inputs), [i for refs in recipe.inputs.values() for _, i in refs]
-                            + list(spec.defaults))
-        outs = by_identifier(node.outputs)
+        layout = self._layout(node)
+        ins = layout.inputs
+        if id(recipe) not in self._checked:  # what this Blender's node lacks is the same for every node of a recipe
+            self._checked.add(id(recipe))
+            self._present(node, ins, [i for refs in recipe.inputs.values() for _, i in refs] + list(spec.defaults))
         skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
         for ident, value in spec.defaults.items():
             if ident not in skip and ident in ins:
-                ins[ident].default_value = value
+                pending[ins[ident]] = (None, value)
         inputs = {n: [ins[r[1]] for r in refs if r[1] in ins] for n, refs in recipe.inputs.items()}
-        return BuiltNode(node, inputs=inputs,
-                         outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()})
+        outs = layout.outputs
+        return BuiltNode(node, inputs=inputs, outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()},
+                         layout=layout)
 
-    def _present(self, node: bpy.types.Node, sockets: dict[str, bpy.types.NodeSocket], wanted: list[str]
-                 ) -> dict[str, bpy.types.NodeSocket]:
+    def _present(self, node: bpy.types.Node, sockets: dict[str, object], wanted: list[str]) -> dict[str, object]:
         """The node's input sockets by identifier; a socket the recipe wants that this Blender's node lacks (4.5's
         Glass and Metallic BSDFs have no thin-film inputs) is left out of the recipe, said once per node type."""
         for ident in dict.fromkeys(w for w in wanted if w not in sockets):
@@ -235,8 +274,10 @@ class TreeBuilder:
     def _group_node(self, tree, group, in_ids: dict[str, str], out_ids: dict[str, str]) -> BuiltNode:
         node = tree.nodes.new("ShaderNodeGroup")
         node.node_tree = group
-        ins = self._map_ids(node.inputs, in_ids)
-        return BuiltNode(node, inputs={n: [s] for n, s in ins.items()}, outputs=self._map_ids(node.outputs, out_ids))
+        layout = self._layout(node, group)
+        ins, outs = layout.inputs, layout.outputs
+        return BuiltNode(node, inputs={n: [ins[i]] for n, i in in_ids.items() if i in ins},
+                         outputs={n: outs[i] for n, i in out_ids.items() if i in outs}, layout=layout)
 
     def _recipe_group(self, np_: NodePlan) -> tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]:
         """A multi-node recipe becomes a shared group named after its nodedef."""
@@ -281,7 +322,6 @@ class TreeBuilder:
             if name in gout_in:
                 group.links.new(by_identifier(made[key].outputs)[ident], gout_in[name])
         self._recipe_groups[nodedef_name] = (group, in_ids, out_ids)
-        self._levels[group.name] = 1
         return group, in_ids, out_ids
 
     @staticmethod
