@@ -139,6 +139,7 @@ class Planner:
         self._pending: set[str] = set()  # definitions being planned: guards against self-referencing libraries
         self._instances: list[Node] = []  # node instances whose definitions are being planned, innermost last
         self._geompropdefs: dict[str, Element] | None = None
+        self._geomprop_inputs: dict[int, tuple[tuple[str, str], ...]] = {}  # id(nodedef) -> (input, geomprop)
         self._graph_keys: dict[int, str] = {}
         self.converter = ValueConverter(self.library, doc)
 
@@ -277,13 +278,16 @@ class Planner:
     def _default_geomprops(self, tree: TreePlan, el: Node, nodedef: NodeDef) -> None:
         """An input left unset whose nodedef names a ``defaultgeomprop`` (UV0, Nworld, …) reads that geometric
         node: Blender group sockets can't default to a geometric value, so a group would read 0 instead."""
-        inherited = (self.library.nodedef_input(nodedef, n) for n in port_types(nodedef)[0])  # inherit= too
-        for nd_input in filter(None, inherited):
-            name = nd_input.get("defaultgeomprop")
-            port = el.input(nd_input.name)
-            if not name or (port is not None and any(a in port.attrs for a in (*_CONNECTING, "value"))):
+        reads = self._geomprop_inputs.get(id(nodedef))
+        if reads is None:  # once per nodedef (most have none): the walk through inherit= costs per node
+            inherited = (self.library.nodedef_input(nodedef, n) for n in port_types(nodedef)[0])
+            reads = self._geomprop_inputs[id(nodedef)] = tuple(
+                (i.name, i.get("defaultgeomprop")) for i in filter(None, inherited) if i.get("defaultgeomprop"))
+        for input_name, name in reads:
+            port = el.input(input_name)
+            if port is not None and any(a in port.attrs for a in (*_CONNECTING, "value")):
                 continue
-            self._geomprop_helper(tree, el.name, nd_input.name, name)
+            self._geomprop_helper(tree, el.name, input_name, name)
 
     def _geomprop_helper(self, tree: TreePlan, to_node: str, to_port: str, name: str) -> None:
         """A geometric node (marked ``mtlx_defaultgeomprop``: export leaves the input unset again) reading the
