@@ -304,7 +304,7 @@ class TreeBuilder:
             ins = self._present(node, by_identifier(node.inputs), wanted)
             for ident, value in spec.defaults.items():
                 if ident in ins:
-                    ins[ident].default_value = value
+                    set_socket_value(ins[ident], None, value)  # a 4-value colour default into a 3-value socket too
             made[spec.key] = node
         for (fk, fs), (tk, ts) in recipe.links:
             target = by_identifier(made[tk].inputs).get(ts)

@@ -25,10 +25,8 @@ exact returns None (reported as unsupported) or carries a warning saying where i
   reverse_textures.py (those modules build on this one, so reverse.py joins their SPECIAL tables to this one's
   and reverse_index.py their PROPS_READ; the Mix, Map Range and Separate/Combine mappings here import them when
   they need them).
-- Emission -> surface_unlit (emission = Strength, colour = Color). Mix Shader -> mix of surfaceshaders (the
-  factor clamped, as Cycles does). Add Shader: unsupported (MaterialX adds BSDFs/EDFs, never surfaceshaders).
-- Diffuse BSDF -> surface(oren_nayar_diffuse_bsdf with energy compensation: Blender's EON). Other BSDFs: not
-  mapped here (unsupported).
+- The shader nodes (BSDFs, Emission, Add and Mix Shader): reverse_shaders.py, which types each closure by what
+  reads it; an Add Shader that would add surface shaders stays lost (NO_EQUIVALENT).
 - Texture Coordinate, UV Map, Color Attribute, Attribute, Geometry, Object Info, Normal Map and Vector
   Displacement: reverse_nodes2.py (reverse_textures.py joins its SPECIAL and PROPS_READ to its own).
   Vector Transform (object/world) -> transformpoint/vector/normal.
@@ -296,19 +294,6 @@ def _rgb_to_bw(node: GNode) -> Expansion | None:
                       Part("", "ND_extract_color3", {"in": part("luma")})], {"Val": ("", "out")})
 
 
-# -- shaders ----------------------------------------------------------------------------------------------------
-def _emission(node: GNode) -> Expansion | None:
-    return _one("ND_surface_unlit", {"emission": sock("Strength"), "emission_color": sock("Color")},
-                {"Emission": "out"})
-
-
-def _mix_shader(node: GNode) -> Expansion | None:
-    parts: list[Part] = []
-    fac = _unit(node, "Fac", "float", "factor", parts)  # Cycles clamps the Mix Shader factor
-    parts.append(Part("", "ND_mix_surfaceshader", {"fg": sock("Shader_001"), "bg": sock("Shader"), "mix": fac}))
-    return Expansion(parts, {"Shader": ("", "out")})
-
-
 # -- geometry and textures (the input nodes and normals: reverse_nodes2.py) -------------------------------
 _SPACES = {"WORLD": "world", "OBJECT": "object"}
 
@@ -320,14 +305,6 @@ def _vector_transform(node: GNode) -> Expansion | None:
         return None  # camera space has no MaterialX name
     return _one(f"ND_transform{kind}_vector3", {"in": sock("Vector"), "fromspace": val(spaces[0]),
                                                 "tospace": val(spaces[1])}, {"Vector": "out"})
-
-
-def _diffuse(node: GNode) -> Expansion | None:
-    """Blender's diffuse is Oren-Nayar in its energy-compensated (Fujii/EON) form, MaterialX's with
-    energy_compensation; a BSDF becomes a surface shader through ``surface``."""
-    bsdf = Part("bsdf", "ND_oren_nayar_diffuse_bsdf", {"color": sock("Color"), "roughness": sock("Roughness"),
-                                                       "normal": sock("Normal"), "energy_compensation": val(True)})
-    return Expansion([bsdf, Part("", "ND_surface", {"bsdf": part("bsdf")})], {"BSDF": ("", "out")})
 
 
 def _bump(node: GNode) -> Expansion | None:
@@ -408,10 +385,9 @@ SPECIAL: dict[str, Callable[[GNode], Expansion | None]] = {
     "ShaderNodeMix": _mix, "ShaderNodeMapRange": _map_range, "ShaderNodeClamp": _clamp,
     "ShaderNodeSeparateColor": _separate_color, "ShaderNodeCombineColor": _combine_color,
     "ShaderNodeRGB": _constant, "ShaderNodeValue": _constant, "ShaderNodeInvert": _invert,
-    "ShaderNodeGamma": _gamma, "ShaderNodeRGBToBW": _rgb_to_bw, "ShaderNodeEmission": _emission,
-    "ShaderNodeMixShader": _mix_shader, "ShaderNodeTexImage": _image,
+    "ShaderNodeGamma": _gamma, "ShaderNodeRGBToBW": _rgb_to_bw,
+    "ShaderNodeTexImage": _image,
     "ShaderNodeBump": _bump, "ShaderNodeDisplacement": _displacement, "ShaderNodeVectorTransform": _vector_transform,
-    "ShaderNodeBsdfDiffuse": _diffuse,
 }
 # Native nodes known to have no MaterialX equivalent, and why (the report names them).
 NO_EQUIVALENT = {

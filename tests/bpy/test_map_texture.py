@@ -395,8 +395,32 @@ def test_ramp_clamps_outside_unit_range():
 
 
 # -- image wrappers through their library graphs, against the probe ------------------------------------------------
-def _probe_definitions(decode: bool = False) -> str:
-    """Document-local nodedefs replacing every ``image`` nodedef by the checker in MaterialX nodes."""
+# The probe checker's blue weight: closest reads the texel under the point; linear blends the four texel centres
+# around it ((i + 0.5) / 4, as _bilinear), where the corners of the lower-left one's parity weigh
+# (1 - fx)(1 - fy) + fx fy. Wrappers whose inner image keeps filtertype's default (UsdUVTexture) are linear.
+_CLOSEST_WEIGHT = '''    <multiply name="s" type="vector2"><input name="in1" type="vector2" interfacename="texcoord" /><input name="in2" type="float" value="4" /></multiply>
+    <floor name="f" type="vector2"><input name="in" type="vector2" nodename="s" /></floor>
+    <dotproduct name="d" type="float"><input name="in1" type="vector2" nodename="f" /><input name="in2" type="vector2" value="1, 1" /></dotproduct>
+    <modulo name="m" type="float"><input name="in1" type="float" nodename="d" /><input name="in2" type="float" value="2" /></modulo>'''  # noqa: E501
+_LINEAR_WEIGHT = '''    <multiply name="s4" type="vector2"><input name="in1" type="vector2" interfacename="texcoord" /><input name="in2" type="float" value="4" /></multiply>
+    <subtract name="s" type="vector2"><input name="in1" type="vector2" nodename="s4" /><input name="in2" type="float" value="0.5" /></subtract>
+    <floor name="f" type="vector2"><input name="in" type="vector2" nodename="s" /></floor>
+    <subtract name="fr" type="vector2"><input name="in1" type="vector2" nodename="s" /><input name="in2" type="vector2" nodename="f" /></subtract>
+    <separate2 name="sp" type="multioutput"><input name="in" type="vector2" nodename="fr" /></separate2>
+    <multiply name="xy" type="float"><input name="in1" type="float" nodename="sp" output="outx" /><input name="in2" type="float" nodename="sp" output="outy" /></multiply>
+    <subtract name="ox" type="float"><input name="in1" type="float" value="1" /><input name="in2" type="float" nodename="sp" output="outx" /></subtract>
+    <subtract name="oy" type="float"><input name="in1" type="float" value="1" /><input name="in2" type="float" nodename="sp" output="outy" /></subtract>
+    <multiply name="oo" type="float"><input name="in1" type="float" nodename="ox" /><input name="in2" type="float" nodename="oy" /></multiply>
+    <add name="same" type="float"><input name="in1" type="float" nodename="oo" /><input name="in2" type="float" nodename="xy" /></add>
+    <subtract name="other" type="float"><input name="in1" type="float" value="1" /><input name="in2" type="float" nodename="same" /></subtract>
+    <dotproduct name="d" type="float"><input name="in1" type="vector2" nodename="f" /><input name="in2" type="vector2" value="1, 1" /></dotproduct>
+    <modulo name="p" type="float"><input name="in1" type="float" nodename="d" /><input name="in2" type="float" value="2" /></modulo>
+    <mix name="m" type="float"><input name="fg" type="float" nodename="same" /><input name="bg" type="float" nodename="other" /><input name="mix" type="float" nodename="p" /></mix>'''  # noqa: E501
+
+
+def _probe_definitions(decode: bool = False, linear: bool = False) -> str:
+    """Document-local nodedefs replacing every ``image`` nodedef by the checker in MaterialX nodes, read with the
+    closest or the linear filter."""
     blue = (*tuple(srgb_decode(c) for c in BLUE[:3]), 1.0) if decode else BLUE
     parts = []
     for t in IMAGE_TYPES:
@@ -418,10 +442,7 @@ def _probe_definitions(decode: bool = False) -> str:
     <output name="out" type="{t}" />
   </nodedef>
   <nodegraph name="NG_probe_{t}" nodedef="ND_image_{t}">
-    <multiply name="s" type="vector2"><input name="in1" type="vector2" interfacename="texcoord" /><input name="in2" type="float" value="4" /></multiply>
-    <floor name="f" type="vector2"><input name="in" type="vector2" nodename="s" /></floor>
-    <dotproduct name="d" type="float"><input name="in1" type="vector2" nodename="f" /><input name="in2" type="vector2" value="1, 1" /></dotproduct>
-    <modulo name="m" type="float"><input name="in1" type="float" nodename="d" /><input name="in2" type="float" value="2" /></modulo>
+{_LINEAR_WEIGHT if linear else _CLOSEST_WEIGHT}
     <mix name="o" type="{t}"><input name="fg" type="{t}" value="{fg}" /><input name="bg" type="{t}" value="{bg}" /><input name="mix" type="float" nodename="m" /></mix>
     <output name="out" type="{t}" nodename="o" />
   </nodegraph>''')  # noqa: E501
@@ -443,8 +464,9 @@ def _probe_definitions(decode: bool = False) -> str:
     return "\n".join(parts)
 
 
-def _with_probe(doc: str, decode: bool = False) -> str:
-    return doc.replace('<materialx version="1.39">', '<materialx version="1.39">\n' + _probe_definitions(decode), 1)
+def _with_probe(doc: str, decode: bool = False, linear: bool = False) -> str:
+    head = '<materialx version="1.39">'
+    return doc.replace(head, head + "\n" + _probe_definitions(decode, linear), 1)
 
 
 def _stable_expected(doc: str, uv: tuple[float, float]):
@@ -512,7 +534,8 @@ def test_image_wrappers_expand_exactly(nodedef, output):
     tree = result.groups["G"].nodes["n"].node_tree
     assert tree.name == f"mx/{nodedef}/G/n"  # one definition group per instance: its file is baked in
     r = render(result)
-    probe = _with_probe(doc)
+    # No filtertype input: the inner image keeps the default, linear (UsdUVTexture); the others are set closest.
+    probe = _with_probe(doc, linear="filtertype" not in {p.name for p in nd.inputs()})
     compared = 0
     for x in range(4):
         for y in range(4):
