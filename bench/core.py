@@ -6,12 +6,22 @@ graphs reading their parent's interface through ``interfacename``, and parents r
 ``nodegraph=``/``output=``. The document is valid for us (the script checks that validation finds no errors).
 
 Then it measures wall and CPU time, as medians of ``--runs`` alternating runs (default 5; each side runs once per
-round, so both see the same machine load; on a shared machine the CPU ratio is the steadier one):
+round, so both see the same machine load; on a shared machine the CPU ratio is the steadier one). In one process,
+garbage is collected before each run and a run's result is freed only after its clock stops, so no run pays for
+collecting another's objects (our model's parent links make it cyclic garbage, which the collector frees at
+whatever moment its thresholds pick):
 
 * whole processes, Python start to exit: ``python -m mtlx_core validate FILE`` (library load from its disk cache,
   read, resolve, validate) against a PyMaterialX script that imports MaterialX, loads the data libraries, reads
-  and validates the file, once with the libraries set as the document's data library (its validate then checks
-  nodes against nodedefs, as ours does) and once without (goal: ours at most 0.5x);
+  and validates the file. That script runs two ways:
+
+  - with the libraries set as the document's data library: **the comparison the goal (ours at most 0.5x) is
+    about**. Only then does PyMaterialX's validate match nodes to their nodedefs, as ours always does: without
+    it, a node with an input its nodedef does not declare passes (``multiply`` with an input ``bogus`` validates
+    clean without the data library and reports "Node interface error" with it), so the two would not be doing
+    the same job. Its validate is slow then (tens of seconds here), so it runs once, between two of ours;
+  - without a data library, for reference: PyMaterialX checking only the document's own structure;
+
 * in one process: ``read_file`` against ``lxml.etree.parse`` alone (goal: at most 3x) and PyMaterialX's reader,
   ``validate_document`` against PyMaterialX's ``Document.validate``, the library loads, and resolving every port.
   PyMaterialX 1.39.5 does not understand nested nodegraphs, so its validation complains about this document; it
@@ -25,6 +35,7 @@ Run from the repository root: ``.venv/bin/python bench/core.py``.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib.util
 import os
 import resource
@@ -161,13 +172,16 @@ def _cpu() -> float:
 
 def alternate(runs: int, pairs: dict[str, Callable[[], object]]) -> dict[str, list[tuple[float, float]]]:
     """Run each function once per round, in turn, ``runs`` rounds; every function's (wall, CPU) seconds per run.
-    Alternating keeps both sides under the same machine load, so their ratio holds on a busy machine too."""
+    Alternating keeps both sides under the same machine load, so their ratio holds on a busy machine too. Garbage
+    is collected before each run, and each result freed after its clock stops: a run pays for its own work only."""
     times: dict[str, list[tuple[float, float]]] = {label: [] for label in pairs}
     for _ in range(runs):
         for label, fn in pairs.items():
+            gc.collect()
             start, cpu = time.perf_counter(), _cpu()
-            fn()
+            result = fn()
             times[label].append((time.perf_counter() - start, _cpu() - cpu))
+            del result
     return times
 
 
@@ -179,6 +193,13 @@ def _process(argv: list[str]) -> Callable[[], object]:
             raise RuntimeError(f"{argv[:3]} failed ({done.returncode}): {done.stderr.decode()[-500:]}")
     return run
 
+
+# The whole-process rows. The goal compares ours with PyMaterialX's validate against its data library (see the
+# module's doc); the run without it is for reference.
+OURS_WHOLE = "ours: python -m mtlx_core validate"
+THEIRS_BARE = "PyMaterialX, no data library (reference)"
+OURS_BESIDE = "ours, the 2 runs around the next one"
+THEIRS_LIBRARY = "PyMaterialX, data library set (the goal's)"
 
 # PyMaterialX's whole process: import, load the data libraries, read, validate; with or without the libraries
 # set as the document's data library (without it, its validate checks no node against a nodedef).
@@ -267,18 +288,18 @@ def _in_process(path: Path, runs: int) -> tuple[dict[str, list[float]], dict]:
     return times, facts
 
 
-def _whole_process(path: Path, runs: int) -> dict[str, list[float]]:
+def _whole_process(path: Path, runs: int) -> dict[str, list[tuple[float, float]]]:
     python = sys.executable
     ours = _process([python, "-m", "mtlx_core", "validate", str(path)])
     times = alternate(runs, {
-        "ours: python -m mtlx_core validate": ours,
-        "PyMaterialX: no data library": _process([python, "-c", _THEIRS_SCRIPT, str(path), "none"]),
+        OURS_WHOLE: ours,
+        THEIRS_BARE: _process([python, "-c", _THEIRS_SCRIPT, str(path), "none"]),
     })
     # With the data library its validate takes ten times as long: one run, between two of ours.
     slow = alternate(1, {"ours": ours, "theirs": _process([python, "-c", _THEIRS_SCRIPT, str(path), "library"]),
                          "ours again": ours})
-    times["ours, beside the next (2 runs)"] = slow["ours"] + slow["ours again"]
-    times["PyMaterialX: data library set"] = slow["theirs"]
+    times[OURS_BESIDE] = slow["ours"] + slow["ours again"]
+    times[THEIRS_LIBRARY] = slow["theirs"]
     return times
 
 
@@ -322,11 +343,12 @@ def _table(title: str, times: dict[str, list[tuple[float, float]]]) -> None:
 
 
 def _ratio(label: str, ours: list[tuple[float, float]], theirs: list[tuple[float, float]],
-           goal: float | None) -> None:
+           goal: float | None, note: str = "") -> None:
     wall = _median(ours, 0) / _median(theirs, 0)
     cpu = _median(ours, 1) / _median(theirs, 1)
-    target = f"  (goal <= {goal:.2f}x)" if goal is not None else ""
-    print(f"{label:54s} {wall:6.2f}x {cpu:6.2f}x{target}")
+    if goal is not None:  # the goals are stated for wall time
+        note = f"goal <= {goal:.2f}x: {'met' if wall <= goal else 'NOT met'}"
+    print(f"{label:58s} {wall:6.2f}x {cpu:6.2f}x{'  (' + note + ')' if note else ''}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -371,12 +393,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{facts['issues']} validation findings (0 errors); PyMaterialX {facts['version']}, which does not "
           "understand nested nodegraphs and complains about them")
     print()
-    ours_whole = whole["ours: python -m mtlx_core validate"]
-    print(f"{'ratio ours/theirs':54s} {'wall':>7} {'CPU':>7}")
-    _ratio("whole validate vs PyMaterialX's (data library set)", whole["ours, beside the next (2 runs)"],
-           whole["PyMaterialX: data library set"], 0.5)
-    _ratio("whole validate vs PyMaterialX's (no data library)", ours_whole, whole["PyMaterialX: no data library"],
-           0.5)
+    print(f"{'ratio ours/theirs':58s} {'wall':>7} {'CPU':>7}")
+    _ratio("whole validate vs PyMaterialX's, its data library set", whole[OURS_BESIDE], whole[THEIRS_LIBRARY], 0.5)
+    _ratio("whole validate vs PyMaterialX's, no data library", whole[OURS_WHOLE], whole[THEIRS_BARE], None,
+           "reference: it then matches no node to a nodedef")
     _ratio("read_file vs lxml.etree.parse", inside["read_file"], inside["lxml.etree.parse"], 3.0)
     _ratio("read_file vs mx.readFromXmlFile", inside["read_file"], inside["mx.readFromXmlFile"], None)
     _ratio("validate_document vs mx validate (data library set)", inside["validate_document"],

@@ -35,14 +35,14 @@ def read_plain(data: bytes, filename: str) -> Document | None:
     parser.buffer_size = 1 << 16
     parser.SetParamEntityParsing(xml.parsers.expat.XML_PARAM_ENTITY_PARSING_NEVER)
     stack: list[Element] = []  # the open elements
-    root: list[Document] = []  # the document, once its element has closed
+    root: list[Document] = []  # the document, once its start tag is read
     prolog: list[Comment] = []
     epilog: list[Comment] = []
-    # The element class of each (parent tag, tag), and every attribute name already seen to be plain: a few dozen
-    # distinct names repeat over the whole document, so each is classified once.
+    # The element class of each (parent tag, tag): a few dozen pairs repeat over the whole document, so each is
+    # classified once.
     classes: dict[str, dict[str, type[Element]]] = {}
-    plain_names: set[str] = set()
     new = object.__new__
+    push = stack.append
     pop = stack.pop
 
     # One string object per distinct attribute value: types, interface names and the node names that
@@ -50,16 +50,21 @@ def read_plain(data: bytes, filename: str) -> Document | None:
     values: dict[str, str] = {}
     same = values.setdefault
 
-    def start(tag: str, attrs: dict[str, str]) -> None:
-        if not plain_names.issuperset(attrs):
-            _check_names(attrs, plain_names)
+    # The root is the one start tag with no open element: a handler of its own, which hands over to ``start``,
+    # keeps that test out of the handler every other element runs.
+    def start_root(tag: str, attrs: dict[str, str]) -> None:
+        if tag != "materialx":
+            raise _NotPlainError  # the general reader words the error
         for key, value in attrs.items():
             attrs[key] = same(value, value)
-        if not stack:
-            if tag != "materialx":
-                raise _NotPlainError  # the general reader words the error
-            stack.append(Document(tag, attrs, parser.CurrentLineNumber))
-            return
+        doc = Document(tag, attrs, parser.CurrentLineNumber)
+        root.append(doc)
+        push(doc)
+        parser.StartElementHandler = start
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        for key, value in attrs.items():
+            attrs[key] = same(value, value)
         if len(stack) >= LIBXML2_MAX_DEPTH:
             raise _NotPlainError
         parent = stack[-1]
@@ -79,7 +84,7 @@ def read_plain(data: bytes, filename: str) -> Document | None:
         el.text = None
         el._index = None
         parent.children.append(el)
-        stack.append(el)
+        push(el)
 
     def comment(text: str) -> None:
         c = Comment(text, parser.CurrentLineNumber)
@@ -92,9 +97,7 @@ def read_plain(data: bytes, filename: str) -> Document | None:
             prolog.append(c)
 
     def end(_tag: str) -> None:
-        el = pop()
-        if not stack:
-            root.append(el)
+        pop()
 
     def refuse(*_args: object) -> None:
         raise _NotPlainError
@@ -109,7 +112,7 @@ def read_plain(data: bytes, filename: str) -> Document | None:
             else:
                 entry[1].append(text)
 
-    parser.StartElementHandler = start
+    parser.StartElementHandler = start_root
     parser.EndElementHandler = end
     parser.CommentHandler = comment
     parser.StartDoctypeDeclHandler = refuse
@@ -121,7 +124,10 @@ def read_plain(data: bytes, filename: str) -> Document | None:
             parser.Parse(data, True)
     except (xml.parsers.expat.ExpatError, _NotPlainError, ValueError, LookupError):  # an encoding expat lacks
         return None
-    if not root:
+    # Every tag and attribute name went through the parser's intern table, each once: a prefix (``xml:lang``,
+    # MaterialX's ``npr:node``) or a namespace declaration anywhere is the general reader's. (A prefixed tag has
+    # already ended the parse, in _classify.)
+    if not root or any(":" in name or name == "xmlns" for name in parser.intern):
         return None
     doc = root[0]
     for el, parts in texts.values():
@@ -141,15 +147,6 @@ def element_text(parts: list[str], has_children: bool) -> str | None:
     if not text.strip():
         return None
     return text.strip() if has_children else text
-
-
-def _check_names(attrs: dict[str, str], plain_names: set[str]) -> None:
-    for name in attrs:
-        if name not in plain_names:
-            # A prefix (``xml:lang``, MaterialX's ``npr:node``) or a namespace declaration: the general reader's.
-            if ":" in name or name == "xmlns":
-                raise _NotPlainError
-            plain_names.add(name)
 
 
 def _classify(classes: dict[str, dict[str, type[Element]]], tag: str, parent_tag: str) -> type[Element]:

@@ -48,7 +48,6 @@ unused-input             info      an interface input of a compound nodegraph th
 from __future__ import annotations
 
 import os
-import re
 
 from .errors import Issue, MtlxError, Severity
 from .library import Library
@@ -68,6 +67,7 @@ from .model import (
     paused_collection,
 )
 from .resolve import Resolver, Step, interface_graph_of, scope_of
+from .validate_fast import VALID_NAME_RE, fast_node, fast_node_input
 from .validate_types import (
     companion_definitions,
     compatible_types,
@@ -82,8 +82,6 @@ from .validate_types import (
 from .values import shorten
 
 ERROR, WARNING, INFO = Severity.ERROR, Severity.WARNING, Severity.INFO
-# MaterialX's isValidName: letters, digits, '_' and ':' (the namespace separator).
-_VALID_NAME_RE = re.compile(r"^[A-Za-z0-9_:]+$")
 _CONNECTION_ATTRS = Port.CONNECTION_ATTRS
 
 
@@ -139,8 +137,17 @@ class _Validator:
         doc = self.doc
         walk = doc.walk()
         next(walk)  # the document itself
+        check = self._check_element
+        # Nodes and their inputs, nearly all of a large document, are first offered to the one-pass checks, which
+        # confirm the usual case or leave the element to the general checks untouched.
         for index, el in enumerate(walk, 1):
-            self._check_element(el, index)
+            cls = el.__class__
+            if cls is Input:
+                if fast_node_input(self, el):
+                    continue
+            elif cls is Node and fast_node(self, el):
+                continue
+            check(el, index)
         self._check_includes()
         self._check_cycles()
         self._check_unused_inputs()
@@ -190,7 +197,7 @@ class _Validator:
             self._report(el, ERROR, "missing-attribute", f"<{el.tag}> has no name", index)
             return
         if name not in self.valid_names:
-            if _VALID_NAME_RE.match(name):
+            if VALID_NAME_RE.match(name):
                 self.valid_names.add(name)
             elif "/" in name:
                 # Name paths join names with '/': 'a/b' would be the same path as graph b inside graph a.

@@ -116,6 +116,11 @@ def test_deeper_than_libxml2_allows_is_left_to_the_deep_reader():
     b'<materialx version="1.39"><npr:toon name="t" type="color3"/></materialx>',
     b'<materialx version="1.39"><constant name="c" type="float" my:tag="x"/></materialx>',
     b'<materialx version="1.39" xmlns="urn:x"/>',
+    # Attribute names are checked once the parse is done: a prefix or a declaration deep inside counts as well.
+    b'<materialx version="1.39"><nodegraph name="g"><constant name="c" type="float" />'
+    b'<constant name="d" type="float" xml:lang="en" /></nodegraph></materialx>',
+    b'<materialx version="1.39"><nodegraph name="g"><constant name="c" xmlns:my="urn:x" /></nodegraph></materialx>',
+    b'<materialx version="1.39"><nodegraph name="g" xmlns="urn:x" /></materialx>',
     b'<materialx version="1.39"><constant name="c" type="float" doc="a <b"/></materialx>',
     b'<materialx version="1.39"><constant name="c"></materialx>',
     b'<notmaterialx version="1.39"/>',

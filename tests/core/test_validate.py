@@ -574,3 +574,153 @@ def test_pymaterialx_agrees_on_the_corpus(path, mx_stdlib, library):
     # The one corpus error (nodedef without node=) is a rule MaterialX's validate() does not check.
     assert valid, message
     assert summary(ours) == CORPUS_ERRORS.get(path.relative_to(CORPUS).as_posix(), [])
+
+
+# -- the one-pass checks (validate_fast.py) ---------------------------------------------------------------------
+ONE_PASS_BASE = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <nodegraph name="top">
+    <input name="tint" type="color3" value="0.9, 0.8, 0.7" />
+    <input name="scale" type="float" value="0.75" />
+    <input name="path" type="string" value="a.png" />
+    <constant name="base" type="color3">
+      <input name="value" type="color3" value="0.5, 0.5, 0.5" />
+    </constant>
+    <multiply name="m1" type="color3">
+      <input name="in1" type="color3" nodename="base" />
+      <input name="in2" type="color3" interfacename="tint" />
+    </multiply>
+    <multiply name="m2" type="color3">
+      <input name="in1" type="color3" nodename="m1" />
+      <input name="in2" type="float" interfacename="scale" />
+    </multiply>
+    <image name="img" type="color3">
+      <input name="file" type="filename" interfacename="path" />
+    </image>
+    <nodegraph name="child">
+      <input name="tint" type="color3" interfacename="tint" />
+      <input name="base" type="color3" nodename="m2" />
+      <mix name="mx" type="color3">
+        <input name="fg" type="color3" interfacename="base" />
+        <input name="bg" type="color3" interfacename="tint" />
+        <input name="mix" type="float" value="0.25" />
+      </mix>
+      <output name="out" type="color3" nodename="mx" />
+    </nodegraph>
+    <add name="a1" type="color3">
+      <input name="in1" type="color3" nodename="img" />
+      <input name="in2" type="color3" nodegraph="child" output="out" />
+    </add>
+    <output name="out" type="color3" nodename="a1" />
+  </nodegraph>
+  <standard_surface name="SR" type="surfaceshader">
+    <input name="base_color" type="color3" nodegraph="top" output="out" />
+  </standard_surface>
+  <surfacematerial name="M" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="SR" />
+  </surfacematerial>
+</materialx>
+"""
+
+# Each edit (old text, new text) breaks the base document in one way the one-pass checks must hand on.
+ONE_PASS_EDITS = [
+    ('nodename="base"', 'nodename="nowhere"'),  # dangling nodename
+    ('interfacename="tint" />\n    </multiply>', 'interfacename="nope" />\n    </multiply>'),  # dangling interface
+    ('<input name="in1" type="color3" nodename="m1" />', '<input name="in1" type="float" nodename="m1" />'),
+    ('<input name="in2" type="float" interfacename="scale" />', '<input name="in2" type="color3" '
+     'interfacename="scale" />'),  # interface type mismatch
+    ('<input name="in2" type="float" interfacename="scale" />', '<input name="in2" type="color3" '
+     'interfacename="scale" channels="rrr" />'),  # a swizzle may change the type: harmless
+    ('type="filename" interfacename="path"', 'type="string" interfacename="path"'),
+    ('<input name="path" type="string"', '<input name="path" type="filename"'),  # harmless
+    ('name="m2" type="color3"', 'name="m1" type="color3"'),  # duplicate node name
+    ('<input name="in2" type="float" interfacename="scale" />', '<input name="in1" type="float" '
+     'interfacename="scale" />'),  # duplicate input name
+    ('name="m1" type="color3"', 'name="m 1" type="color3"'),  # invalid name
+    ('name="in1" type="color3" nodename="base"', 'name="in-1" type="color3" nodename="base"'),
+    ('<input name="mix" type="float" value="0.25" />', '<input name="mix" type="float" value="x" />'),
+    ('<input name="mix" type="float" value="0.25" />', '<input name="mix" type="float" value="0.25" '
+     'interfacename="scale" />'),  # too many bindings
+    ('<input name="mix" type="float" value="0.25" />', '<input name="mix" type="float" />'),  # unbound
+    # No type: the nodedef's applies, harmless.
+    ('<input name="mix" type="float" value="0.25" />', '<input name="mix" value="0.25" />'),
+    # output= naming the node's one output, and nodename= naming a graph (MaterialX 1.38's way): harmless.
+    ('<input name="in1" type="color3" nodename="img" />', '<input name="in1" type="color3" nodename="img" '
+     'output="out" />'),
+    ('<input name="in1" type="color3" nodename="img" />', '<input name="in1" type="color3" nodename="child" />'),
+    ('<multiply name="m1" type="color3">', '<multiply name="m1" type="color3" nodedef="ND_nope">'),
+    ('<multiply name="m1" type="color3">', '<multiply name="m1">'),  # node without type
+    ('<image name="img" type="color3">\n      <input name="file" type="filename" interfacename="path" />\n'
+     '    </image>', '<frobnicate name="img" type="color3">\n      <input name="file" type="filename" '
+     'interfacename="path" />\n    </frobnicate>'),  # no nodedef
+    ('<input name="in2" type="color3" interfacename="tint" />\n    </multiply>',
+     '<input name="in2" type="color3" interfacename="tint" />\n      <input name="in9" type="float" value="1" />'
+     "\n    </multiply>"),  # undeclared input
+    ('<input name="in1" type="color3" nodename="base" />', '<!-- a note -->\n      '
+     '<input name="in1" type="color3" nodename="base" />'),  # a comment among a node's children: harmless
+    ('<input name="fg" type="color3" interfacename="base" />', '<input name="fg" type="color3" nodename="mx" />'),
+    ('<input name="surfaceshader" type="surfaceshader" nodename="SR" />', '<input name="surfaceshader" '
+     'type="surfaceshader" interfacename="SR" />'),  # interfacename at document level
+    ('<input name="in1" type="color3" nodename="base" />', '<input name="in1" type="color3" nodename="top" />'),
+]
+
+
+def _without_one_pass_checks(monkeypatch):
+    import mtlx_core.validate as validate_module
+
+    monkeypatch.setattr(validate_module, "fast_node", lambda *_: False)
+    monkeypatch.setattr(validate_module, "fast_node_input", lambda *_: False)
+
+
+@pytest.mark.parametrize("edit", range(len(ONE_PASS_EDITS) + 1))
+@pytest.mark.parametrize("with_library", [True, False])
+def test_the_one_pass_checks_change_no_issue(edit, with_library, library, monkeypatch):
+    text = ONE_PASS_BASE
+    if edit < len(ONE_PASS_EDITS):
+        old, new = ONE_PASS_EDITS[edit]
+        assert old in text
+        text = text.replace(old, new, 1)
+
+    def issues() -> list[tuple]:
+        found = validate_document(read_string(text, "edited.mtlx"), library if with_library else None)
+        return [(i.severity, i.code, i.message, i.line, i.name_path) for i in found]
+
+    fast = issues()
+    with monkeypatch.context() as patched:
+        _without_one_pass_checks(patched)
+        general = issues()
+    assert fast == general
+    # Every edit but the harmless ones is found, and the base document is clean: so the comparison is between
+    # real findings.
+    harmless = {4, 6, 14, 15, 16, 21, len(ONE_PASS_EDITS)}
+    if with_library:
+        assert bool(errors_or_warnings(fast)) == (edit not in harmless), fast
+
+
+def errors_or_warnings(issues: list[tuple]) -> list[tuple]:
+    return [i for i in issues if i[0] is not INFO]
+
+
+def test_the_one_pass_checks_confirm_every_node_and_node_input_of_a_clean_document(library, monkeypatch):
+    import mtlx_core.validate as validate_module
+
+    confirmed = {"node": 0, "input": 0}
+
+    def counting(kind, check):
+        def wrapper(validator, el):
+            ok = check(validator, el)
+            confirmed[kind] += ok
+            return ok
+        return wrapper
+
+    monkeypatch.setattr(validate_module, "fast_node", counting("node", validate_module.fast_node))
+    monkeypatch.setattr(validate_module, "fast_node_input", counting("input", validate_module.fast_node_input))
+    doc = read_string(ONE_PASS_BASE, "clean.mtlx")
+    assert errors_or_warnings([(i.severity,) for i in validate_document(doc, library)]) == []
+    nodes = [el for el in doc.walk() if type(el).__name__ == "Node"]
+    # The inputs a node reads through nodegraph= (a1/in2, SR/base_color) are the general checks' alone, and so is
+    # the first input with each value string, which the general check parses once for all.
+    node_inputs = [i for n in nodes for i in n.inputs() if "nodegraph" not in i.attrs]
+    first_values = {(i.type, i.value) for i in node_inputs if i.value is not None}
+    assert confirmed == {"node": len(nodes), "input": len(node_inputs) - len(first_values)}
+    assert confirmed["input"] >= 7
