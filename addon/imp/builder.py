@@ -58,6 +58,8 @@ class TreeBuilder:
         self._recipe_groups: dict[str, tuple[bpy.types.ShaderNodeTree, dict[str, str], dict[str, str]]] = {}
         # (node type, socket) this Blender lacks and (nodedef, render gap), each reported once
         self._missing: set[tuple[str, str]] = set()
+        # nodedef -> {MaterialX input: (node type, socket)} of recipe-group sockets this Blender lacks (_present)
+        self._dropped: dict[str, dict[str, tuple[str, str]]] = {}
         # plan key -> how many levels of groups the group holds, itself included (recipe groups and placeholders: 1)
         self._levels: dict[str, int] = {}
         self._checked: set[int] = set()  # ids of the recipes whose sockets were checked against this Blender's node
@@ -216,6 +218,7 @@ class TreeBuilder:
             built = self._group_node(tree, group, in_ids, out_ids)
         if np_.recipe is not None and np_.interface is not None:
             self._report_render_gaps(np_)
+            self._say_dropped(np_, linked)
         node = built.node
         node.name = np_.name
         if np_.label:
@@ -229,6 +232,17 @@ class TreeBuilder:
         if np_.recipe is not None and np_.recipe.hook:
             hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
+
+    def _say_dropped(self, np_: NodePlan, linked: frozenset[str]) -> None:
+        """Warn, once per nodedef and input, where an instance sets an input whose socket this Blender lacks."""
+        nodedef = np_.props.get("mtlx_nodedef", np_.category)
+        for name, (bl_idname, ident) in self._dropped.get(nodedef, {}).items():
+            value = np_.values.get(name)
+            used = name in linked or (value is not None and value[1] != np_.interface_defaults.get(name))
+            if used and (nodedef, name) not in self._missing:
+                self._missing.add((nodedef, name))
+                self.ctx.warn(f"{np_.name} ({nodedef}): '{name}' is left out: this Blender's {bl_idname} has no "
+                              f"'{ident}' input")
 
     def _report_render_gaps(self, np_: NodePlan) -> None:
         """Say once per nodedef what this Blender renders wrong for a recipe it has no better one for
@@ -260,10 +274,21 @@ class TreeBuilder:
         return BuiltNode(node, inputs=inputs, outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()},
                          layout=layout)
 
-    def _present(self, node: bpy.types.Node, sockets: dict[str, object], wanted: list[str]) -> dict[str, object]:
+    def _present(self, node: bpy.types.Node, sockets: dict[str, object], wanted: list[str],
+                 group: tuple[str, Recipe, str] | None = None) -> dict[str, object]:
         """The node's input sockets by identifier; a socket the recipe wants that this Blender's node lacks (4.5's
-        Glass and Metallic BSDFs have no thin-film inputs) is left out of the recipe, said once per node type."""
+        Glass and Metallic BSDFs have no thin-film inputs) is left out of the recipe, said once per node type.
+        In a recipe group (``group``: nodedef, recipe, node key), a missing socket fed only straight from group
+        inputs (5.0's Principled BSDF has no Thin Wall) is said only where an instance sets one of those inputs:
+        left at its default, nothing is lost (``_say_dropped``)."""
         for ident in dict.fromkeys(w for w in wanted if w not in sockets):
+            if group is not None:
+                nodedef, recipe, key = group
+                direct = [n for n, refs in recipe.inputs.items() if (key, ident) in refs]
+                if direct and not any(to == (key, ident) for _, to in recipe.links):
+                    for name in direct:
+                        self._dropped.setdefault(nodedef, {})[name] = (node.bl_idname, ident)
+                    continue
             key = (node.bl_idname, ident)
             if key not in self._missing:
                 self._missing.add(key)
@@ -301,7 +326,7 @@ class TreeBuilder:
             _set_props(node, spec.props)
             wanted = [*spec.defaults, *(ts for _, (tk, ts) in recipe.links if tk == spec.key),
                       *(i for refs in recipe.inputs.values() for k, i in refs if k == spec.key)]
-            ins = self._present(node, by_identifier(node.inputs), wanted)
+            ins = self._present(node, by_identifier(node.inputs), wanted, (nodedef_name, recipe, spec.key))
             for ident, value in spec.defaults.items():
                 if ident in ins:
                     set_socket_value(ins[ident], None, value)  # a 4-value colour default into a 3-value socket too

@@ -95,6 +95,16 @@ def test_every_case_was_measured_four_ways(measured):
         assert all(v is not None for k, v in entry.items() if k != "exact"), (name, entry)
 
 
+def _reference_alpha_differs() -> frozenset[tuple[str, str]]:
+    """Reference answers whose 4th channel the reference itself gets wrong on this Blender: Cycles 5.0's (and
+    4.5's) OSL texture() reads alpha 0 from a file without an alpha channel, where MaterialX means 1 and Cycles
+    5.3 gives 1 (measured on 5.0.1: the reference's alpha off by exactly 1, our render within 6e-8 of the core's
+    evaluation, which the eval_ entries still check)."""
+    import bpy
+
+    return frozenset({("ND_image_color4", "osl_out")}) if bpy.app.version < (5, 3, 0) else frozenset()
+
+
 def test_exact_recipes_agree_on_all_four_channels(measured):
     failures = []
     for name, entry in measured.items():
@@ -103,7 +113,7 @@ def test_exact_recipes_agree_on_all_four_channels(measured):
             continue
         assert entry["exact"], name
         failures += [f"{name} {k}: rgb {v[0]:.3g}, 4th {v[1]:.3g}" for k, v in entry.items()
-                     if k != "exact" and max(v) > TOL]
+                     if k != "exact" and max(v if (name, k) not in _reference_alpha_differs() else v[:1]) > TOL]
     assert not failures, "\n".join(failures)
 
 

@@ -708,3 +708,27 @@ def test_example_material(path: Path):
         _, px = _render(mat, "SPHERE", size=16, samples=4, world=0.5)
         assert np.isfinite(px).all(), mat.name
         assert px.max() > 0.005, f"{mat.name} rendered black"
+
+
+@pytest.mark.parametrize("thin", [False, True])
+def test_a_socket_this_blender_lacks_is_warned_only_where_used(thin):
+    """OpenPBR's geometry_thin_walled feeds the Principled BSDF's Thin Wall, which only Blender 5.3 has. Left at
+    its default nothing is lost, so nothing is said; set, the import says it is left out (older Blenders)."""
+    import bpy
+
+    reset_blender()
+    value = ' value="true"' if thin else ""
+    text = ('<?xml version="1.0"?>\n<materialx version="1.39">\n'
+            f'  <open_pbr_surface name="S" type="surfaceshader"><input name="geometry_thin_walled" type="boolean"'
+            f'{value} /></open_pbr_surface>\n'
+            '  <surfacematerial name="M" type="material"><input name="surfaceshader" type="surfaceshader" '
+            'nodename="S" /></surfacematerial>\n</materialx>\n') if thin else (
+            '<?xml version="1.0"?>\n<materialx version="1.39">\n'
+            '  <open_pbr_surface name="S" type="surfaceshader" />\n'
+            '  <surfacematerial name="M" type="material"><input name="surfaceshader" type="surfaceshader" '
+            'nodename="S" /></surfacematerial>\n</materialx>\n')
+    report, _ = _import(text)
+    said = [w for w in report.warnings if "Thin Wall" in w]
+    has_socket = "Thin Wall" in {s.identifier for s in bpy.data.node_groups.new("probe", "ShaderNodeTree").nodes.new(
+        "ShaderNodeBsdfPrincipled").inputs}
+    assert len(said) == (1 if thin and not has_socket else 0), report.warnings
