@@ -474,9 +474,12 @@ def test_thin_film_is_left_out_with_a_warning_where_this_blender_lacks_it():
     assert node.inputs["thinfilm_thickness"].default_value == pytest.approx(500.0)
     glass = [n for n in node.node_tree.nodes if n.bl_idname == "ShaderNodeBsdfGlass"]
     assert glass, [n.bl_idname for n in node.node_tree.nodes]
-    lacking = [s for s in ("Thin Film Thickness", "Thin Film IOR") if not compat.has_input("ShaderNodeBsdfGlass", s)]
-    assert report.warnings == [f"this Blender's ShaderNodeBsdfGlass has no '{s}' input: that part of the MaterialX "
-                               "node is left out (the rest of the recipe is built)" for s in lacking]
+    sockets = {"thinfilm_thickness": "Thin Film Thickness", "thinfilm_ior": "Thin Film IOR"}
+    lacking = [s for s in sockets.values() if not compat.has_input("ShaderNodeBsdfGlass", s)]
+    # Said for the inputs this instance sets (a socket fed only from the group's inputs is lost only where used).
+    assert sorted(report.warnings) == sorted(
+        f"c (ND_dielectric_bsdf): '{name}' is left out: this Blender's ShaderNodeBsdfGlass has no '{s}' input"
+        for name, s in sockets.items() if s in lacking)
     if not lacking:
         assert all(g.inputs["Thin Film Thickness"].is_linked for g in glass)
 
