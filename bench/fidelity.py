@@ -115,12 +115,14 @@ DOMAIN: dict[tuple[str, str], tuple[float, float]] = {
     ("colorcorrect", "contrast"): (0.8, 1.2), ("colorcorrect", "contrastpivot"): (0.3, 0.7),
     ("colorcorrect", "exposure"): (-1.0, 1.0), ("worleynoise2d", "jitter"): (0.5, 1.0),
     ("worleynoise3d", "jitter"): (0.5, 1.0), ("unifiednoise2d", "jitter"): (0.5, 1.0),
+    ("hextiledimage", "*"): _UNIT, ("hextiledimage", "tiling"): (1.0, 3.0),
+    ("hextiledimage", "rotationrange"): (0.0, 360.0), ("hextiledimage", "scalerange"): (0.5, 2.0),
+    ("tiledimage", "uvtiling"): (1.0, 3.0), ("tiledimage", "uvoffset"): (-0.5, 0.5),
+    ("tiledimage", "realworldimagesize"): (0.5, 2.0), ("tiledimage", "realworldtilesize"): (0.5, 2.0),
     ("unifiednoise3d", "jitter"): (0.5, 1.0), ("unifiednoise2d", "freq"): (1.0, 4.0),
     ("unifiednoise3d", "freq"): (1.0, 4.0), ("ramp_gradient", "x"): _UNIT, ("ramp_gradient", "interval1"): (0, 0.4),
     ("ramp_gradient", "interval2"): (0.6, 1.0), ("burn", "fg"): (0.1, 1.0), ("dodge", "fg"): (0.0, 0.9),
     ("randomfloat", "min"): (-1.0, 0.0), ("randomfloat", "max"): (0.5, 2.0),
-    ("tiledimage", "uvtiling"): (1.0, 3.0), ("tiledimage", "uvoffset"): (-0.5, 0.5),
-    ("tiledimage", "realworldimagesize"): (0.5, 2.0), ("tiledimage", "realworldtilesize"): (0.5, 2.0),
 }
 AWAY_FROM_ZERO = {("divide", "in2"), ("modulo", "in2"), ("safepower", "in1"), ("normalize", "in"),
                   ("magnitude", "in"), ("place2d", "scale"), ("rotate3d", "axis")}

@@ -32,6 +32,7 @@ from ..context import ImportContext, is_shared_group
 from ..table.colorspaces import image_colorspace
 from ..table.families.color import FRAME_HOOK, TIME_HOOK
 from ..table.families.geometry import BLENDER_SPACE, SPACE_HOOK
+from ..table.families.hextile import HEXTILE_HOOK
 from ..table.families.math_more import TRANSFORM_HOOK
 from ..table.families.shading import HOOK as SHADING_HOOK
 from ..table.image_exact import EXACT_HOOK
@@ -157,16 +158,17 @@ def _image(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext, exact:
         _variant(node, key, lambda tree: image_exact.configure(tree, image, extension, filtertype, constant, decode))
         return
 
-    def configure(tex) -> None:
-        tex.image = image
-        tex.extension = extension
-        tex.interpolation = interpolation
+    def configure(tree) -> None:
+        for tex in tree.nodes:  # one ("tex") for an image; hextiledimage reads the image thrice
+            if tex.bl_idname == "ShaderNodeTexImage":
+                tex.image = image
+                tex.extension = extension
+                tex.interpolation = interpolation
 
     if node.bl_idname == "ShaderNodeTexImage":
-        configure(node)
+        node.image, node.extension, node.interpolation = image, extension, interpolation
         return
-    key = f"{image.name}|{extension}|{interpolation}"
-    _variant(node, key, lambda tree: configure(tree.nodes["tex"]))
+    _variant(node, f"{image.name}|{extension}|{interpolation}", configure)
 
 
 def _image_exact(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
@@ -454,6 +456,7 @@ HOOKS: dict[str, Hook] = {
     SPACE_HOOK: _space,
     "geomprop": _geomprop,
     "image": _image,
+    HEXTILE_HOOK: _image,
     EXACT_HOOK: _image_exact,
     FRAME_HOOK: _frame_driver,
     TIME_HOOK: _time_driver,
