@@ -29,10 +29,16 @@ _WRAPPED = ("texture(file.filename, (1.0 + tile_data.coords[i].x - floor(tile_da
 
 
 def document(out_type: str, texture: str) -> str:
+    """A hextiledimage of ``out_type`` (color3, color4), or with "vector3" a hextilednormalmap."""
+    category = "hextilednormalmap" if out_type == "vector3" else "hextiledimage"
+    only = ('<input name="strength" type="float" value="0.8" />\n      <input name="flip_g" type="boolean" '
+            'value="true" />' if out_type == "vector3" else
+            '<input name="falloffcontrast" type="float" value="0.7" />\n      <input name="lumacoeffs" '
+            'type="color3" value="0.2126, 0.7152, 0.0722" />')
     return f"""<?xml version="1.0"?>
 <materialx version="1.39">
   <nodegraph name="G">
-    <hextiledimage name="n" type="{out_type}" nodedef="ND_hextiledimage_{out_type}">
+    <{category} name="n" type="{out_type}" nodedef="ND_{category}_{out_type}">
       <input name="file" type="filename" value="{texture}" />
       <input name="tiling" type="vector2" value="2.3, 1.7" />
       <input name="rotation" type="float" value="0.8" />
@@ -41,10 +47,9 @@ def document(out_type: str, texture: str) -> str:
       <input name="scalerange" type="vector2" value="0.6, 1.8" />
       <input name="offset" type="float" value="0.6" />
       <input name="offsetrange" type="vector2" value="0.1, 0.9" />
-      <input name="falloff" type="float" value="{0.3 if out_type == 'color3' else 0.5}" />
-      <input name="falloffcontrast" type="float" value="0.7" />
-      <input name="lumacoeffs" type="color3" value="0.2126, 0.7152, 0.0722" />
-    </hextiledimage>
+      <input name="falloff" type="float" value="{0.5 if out_type == 'color4' else 0.3}" />
+      {only}
+    </{category}>
     <output name="out" type="{out_type}" nodename="n" />
   </nodegraph>
 </materialx>
@@ -86,7 +91,7 @@ def _measure(colours: Path, alphas: Path) -> dict:
         return {"skip": f"the core's library ({bench.core_library_root()}) has no hextiledimage"}
     out: dict = {}
     for case, out_type, texture in (("color3", "color3", colours), ("color4", "color4", colours),
-                                    ("alpha", "color4", alphas)):
+                                    ("alpha", "color4", alphas), ("normal", "vector3", colours)):
         path = runner.tmp / f"hextile_{case}.mtlx"
         path.write_text(document(out_type, str(texture)))
         report, result = runner._import(path)
@@ -138,7 +143,8 @@ def measured(tmp_path_factory):
 
 
 def test_hextiledimage_imports_natively_with_the_file_in_every_lookup(measured):
-    for case, image in (("color3", "texels.png"), ("color4", "texels.png"), ("alpha", "alphas.png")):
+    for case, image in (("color3", "texels.png"), ("color4", "texels.png"), ("alpha", "alphas.png"),
+                        ("normal", "texels.png")):
         entry = measured[case]
         assert entry["unsupported"] == [], entry
         assert entry["lookups_patched"] == 1, "the reference's texture() call changed: update _LOOKUP"
@@ -147,7 +153,7 @@ def test_hextiledimage_imports_natively_with_the_file_in_every_lookup(measured):
 
 
 def test_hextiledimage_agrees_with_materialx_osl(measured):
-    for case in ("color3", "color4"):
+    for case in ("color3", "color4", "normal"):
         entry = measured[case]
         assert entry["spread"] > 0.05, entry
         assert entry["rgb"] <= TOL, entry

@@ -1,4 +1,5 @@
-"""hextiledimage: MaterialX's hex tiling (Mikkelsen's "Practical Real-Time Hex-Tiling") in native nodes.
+"""hextiledimage and hextilednormalmap: MaterialX's hex tiling (Mikkelsen's "Practical Real-Time Hex-Tiling") in
+native nodes.
 
 The standard library implements it in code (genosl/genglsl mx_hextile, no nodegraph), yet every step is
 arithmetic Blender's Math and Vector Math nodes have: the texcoord, scaled by 2 sqrt(3), is skewed onto a
@@ -8,7 +9,10 @@ rotation, scale and offset, and the image is read three times, once per tile, at
 shifted about that tile's centre. The three colours are blended by weights that favour bright texels
 (``falloffcontrast``: mix(1, luminance, contrast)) and sharpen with ``pow(weight, 7)``; ``falloff`` bends them
 with Schlick's gain. All three Image Texture nodes get the file, colour space and periodic wrap from the image
-hook. The steps follow MaterialX's OSL operation for operation, in its order, so float32 rounding matches.
+hook. The normal map decodes each tile's texel on the tangent frame turned by the tile's rotation (Vector Rotate
+about the normal, then Gram-Schmidt) and blends the three normals by their surface gradients, with the weights
+of luminance 1. The steps follow MaterialX's OSL operation for operation, in its order, so float32 rounding
+matches: tests/bpy/test_map_hextile.py measures 2.7e-6 (colour and alpha) and 2.7e-5 (normal) against it.
 
 What differs is only how an image is filtered between texels: Blender's Linear interpolation here, the OSL
 reference's texture() filter there (bench/fidelity.py measures the recipe against MaterialX's OSL; the figures
@@ -51,9 +55,9 @@ def _hash(b: RecipeBuilder, ix: SocketRef, iy: SocketRef) -> tuple[SocketRef, So
 
 
 def _tile(b: RecipeBuilder, coord: tuple[SocketRef, SocketRef], vertex: tuple[SocketRef, SocketRef],
-          ranges: dict[str, tuple[SocketRef, SocketRef]], key: str) -> str:
+          ranges: dict[str, tuple[SocketRef, SocketRef]], key: str) -> tuple[str, SocketRef]:
     """One tile: its vertex's random rotation, scale and offset applied about its centre; the Image Texture
-    node (keyed ``key``) reading the image there."""
+    node (keyed ``key``) reading the image there, and the tile's rotation (radians)."""
     ix, iy = vertex
     cx = b.math("DIVIDE", b.math("ADD", ix, b.math("MULTIPLY", iy, 0.5)), _SQRT3_2)
     cy = b.math("DIVIDE", b.math("DIVIDE", iy, _STRETCH), _SQRT3_2)
@@ -69,7 +73,7 @@ def _tile(b: RecipeBuilder, coord: tuple[SocketRef, SocketRef], vertex: tuple[So
     turned_y = b.math("ADD", b.math("MULTIPLY", dx, sin), b.math("MULTIPLY", dy, cos))
     u = b.math("ADD", b.math("ADD", b.math("DIVIDE", turned_x, scale), cx), ox)
     v = b.math("ADD", b.math("ADD", b.math("DIVIDE", turned_y, scale), cy), oy)
-    return b.node("ShaderNodeTexImage", key=key, Vector=b.combine([u, v, 0.0]))
+    return b.node("ShaderNodeTexImage", key=key, Vector=b.combine([u, v, 0.0])), angle
 
 
 def _gain(b: RecipeBuilder, x: SocketRef, r: SocketRef) -> SocketRef:
@@ -93,11 +97,9 @@ def _blend_weights(b: RecipeBuilder, luma: list[Operand], tiles: list[SocketRef]
     return _normalised(b, [_gain(b, x, r) for x in w])
 
 
-def _hextiledimage(nd: NodeDef) -> Recipe | None:
-    out = port_types(nd)[1].get("out")
-    if out not in ("color3", "color4"):
-        return None
-    b = RecipeBuilder(nd, input_defaults=False)
+def _tiles(b: RecipeBuilder) -> tuple[list[tuple[str, SocketRef]], list[SocketRef], SocketRef]:
+    """mx_hextile_coord and the three lookups: [(Image Texture key, rotation)] per tile, the three barycentric
+    tile weights, and ``falloff`` clamped as Schlick's gain wants it."""
     coord = b.vmath("MULTIPLY", I("texcoord"), I("tiling"))
     cx, cy, _ = b.separate(coord, 3)
     sx, sy, _ = b.separate(b.vmath("SCALE", coord, Scale=_SQRT3_2), 3)
@@ -115,11 +117,20 @@ def _hextiledimage(nd: NodeDef) -> Recipe | None:
     for name in ("rotation", "scale", "offset"):
         lo, hi, _ = b.separate(I(f"{name}range"), 3)
         ranges[name] = (b.math("RADIANS", lo), b.math("RADIANS", hi)) if name == "rotation" else (lo, hi)
-    keys = [_tile(b, (cx, cy), vertex, ranges, f"tex{i}") for i, vertex in enumerate(((xs, ys), (xs, yn), (xn, ys)))]
+    tiles = [_tile(b, (cx, cy), vertex, ranges, f"tex{i}") for i, vertex in enumerate(((xs, ys), (xs, yn), (xn, ys)))]
+    return tiles, weights, b.math("MINIMUM", b.math("MAXIMUM", I("falloff"), 0.001), 0.999)
+
+
+def _hextiledimage(nd: NodeDef) -> Recipe | None:
+    out = port_types(nd)[1].get("out")
+    if out not in ("color3", "color4"):
+        return None
+    b = RecipeBuilder(nd, input_defaults=False)
+    tiles, weights, r = _tiles(b)
+    keys = [key for key, _angle in tiles]
     contrast = I("falloffcontrast")
     luma = [_mix(b, 1.0, b.vmath("DOT_PRODUCT", (k, "Color"), I("lumacoeffs"), output="Value"), contrast)
             for k in keys]
-    r = b.math("MINIMUM", b.math("MAXIMUM", I("falloff"), 0.001), 0.999)
     w = _blend_weights(b, luma, weights, r)
     rgb = b.vmath("ADD", b.vmath("ADD", b.vmath("SCALE", (keys[0], "Color"), Scale=w[0]),
                                  b.vmath("SCALE", (keys[1], "Color"), Scale=w[1])),
@@ -132,6 +143,57 @@ def _hextiledimage(nd: NodeDef) -> Recipe | None:
     return b.recipe(outputs, hook=HEXTILE_HOOK)
 
 
+def _turned(b: RecipeBuilder, axis: str, angle: SocketRef) -> SocketRef:
+    """The tangent or bitangent turned about the normal by the tile's rotation, times ``strength``."""
+    key = b.node("ShaderNodeVectorRotate", {"rotation_type": "AXIS_ANGLE"}, Vector=I(axis), Axis=I("normal"),
+                 Angle=angle)
+    return b.vmath("SCALE", (key, "Vector"), Scale=I("strength"))
+
+
+def _tile_normal(b: RecipeBuilder, key: str, angle: SocketRef) -> SocketRef:
+    """One tile's normal: the texel decoded (green flipped on request) on the tangent frame turned about the
+    normal by the tile's rotation and made orthonormal (Gram-Schmidt), as MaterialX's OSL does."""
+    nx, ny, nz = b.separate((key, "Color"), 3)
+    ny = _mix(b, ny, b.math("SUBTRACT", 1.0, ny), I("flip_g"))
+    nx, ny, nz = (b.math("SUBTRACT", b.math("MULTIPLY", 2.0, c), 1.0) for c in (nx, ny, nz))
+    n = I("normal")
+    ti, bi = _turned(b, "tangent", angle), _turned(b, "bitangent", angle)
+
+    def along_n(v: SocketRef) -> SocketRef:
+        return b.vmath("SCALE", n, Scale=b.vmath("DOT_PRODUCT", v, n, output="Value"))
+
+    tn = b.vmath("NORMALIZE", b.vmath("SUBTRACT", ti, along_n(ti)))
+    bn = b.vmath("NORMALIZE", b.vmath("SUBTRACT", b.vmath("SUBTRACT", bi, along_n(bi)),
+                                      b.vmath("SCALE", tn, Scale=b.vmath("DOT_PRODUCT", bi, tn, output="Value"))))
+    mixed = b.vmath("ADD", b.vmath("ADD", b.vmath("SCALE", tn, Scale=nx), b.vmath("SCALE", bn, Scale=ny)),
+                    b.vmath("SCALE", n, Scale=nz))
+    return b.vmath("NORMALIZE", mixed)
+
+
+def _gradient(b: RecipeBuilder, normal: SocketRef, weight: SocketRef) -> SocketRef:
+    """mx_normals_to_gradient(N, normal) times the weight clamped to [0, 1]."""
+    n = I("normal")
+    d = b.vmath("DOT_PRODUCT", n, normal, output="Value")
+    g = b.vmath("SCALE", b.vmath("SUBTRACT", b.vmath("SCALE", n, Scale=d), normal),
+                Scale=b.math("DIVIDE", 1.0, b.math("MAXIMUM", b.math("ABSOLUTE", d), 1e-8)))
+    return b.vmath("SCALE", g, Scale=b.math("MINIMUM", b.math("MAXIMUM", weight, 0.0), 1.0))
+
+
+def _hextilednormalmap(nd: NodeDef) -> Recipe | None:
+    """The three tiles' normals blended by their surface gradients (mx_gradient_blend_3_normals), weighted as
+    the image's alpha is (luminance plays no part)."""
+    if port_types(nd)[1].get("out") != "vector3":
+        return None
+    b = RecipeBuilder(nd, input_defaults=False)
+    tiles, weights, r = _tiles(b)
+    w = _blend_weights(b, [1.0, 1.0, 1.0], weights, r)
+    grads = [_gradient(b, _tile_normal(b, key, angle), x) for (key, angle), x in zip(tiles, w, strict=True)]
+    total = b.vmath("ADD", b.vmath("ADD", grads[0], grads[1]), grads[2])
+    return b.recipe({"out": b.vmath("NORMALIZE", b.vmath("SUBTRACT", I("normal"), total))}, hook=HEXTILE_HOOK)
+
+
 def register_family() -> None:
     register(Entry("hextiledimage", _hextiledimage, family="texture",
-                   doc="three Image Texture nodes on MaterialX's hex tiles, blended in Math nodes"))
+                   doc="three Image Texture nodes on MaterialX's hex tiles, blended in Math nodes"),
+             Entry("hextilednormalmap", _hextilednormalmap, family="texture",
+                   doc="three normal-map lookups on the hex tiles, blended by their surface gradients"))
