@@ -96,7 +96,7 @@ def _measure(colours: Path, alphas: Path) -> dict:
         path.write_text(document(out_type, str(texture)))
         report, result = runner._import(path)
         group = result.groups["G"]
-        recipe = next(n.node_tree for n in group.nodes if n.bl_idname == "ShaderNodeGroup")
+        recipe = group.nodes["n"].node_tree
         textures = [n for n in recipe.nodes if n.bl_idname == "ShaderNodeTexImage"]
         entry: dict = {"unsupported": report.unsupported, "textures": [
             (n.image.name if n.image else None, n.extension) for n in textures]}
