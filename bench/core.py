@@ -330,6 +330,12 @@ def _memory(megabytes: float, depth: int) -> dict[str, float]:
     return {"size": size, "ours": ours, "theirs": theirs, "floor": floor}
 
 
+def _load() -> str:
+    """The load averages, printed with the measurements: on a shared machine they say how busy it was."""
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f}"
+
+
 def _median(runs: list[tuple[float, float]], which: int) -> float:
     return statistics.median(run[which] for run in runs)
 
@@ -376,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.keep:
             Path(args.keep).write_text(text, encoding="utf-8")
         print(f"document: {node_count} nodes in {graph_count} nodegraphs nested {args.depth} deep, "
-              f"{text.count(chr(10))} lines, {len(text) / 1e6:.1f} MB; {args.runs} alternating runs")
+              f"{text.count(chr(10))} lines, {len(text) / 1e6:.1f} MB; {args.runs} alternating runs; {_load()}")
         inside, facts = _in_process(path, args.runs)
         if facts["errors"]:
             print("our validation found errors in the generated document; it must be valid:", file=sys.stderr)
@@ -392,7 +398,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nours: {facts['elements']} elements, {facts['sources']} ports resolved, {facts['dangling']} dangling, "
           f"{facts['issues']} validation findings (0 errors); PyMaterialX {facts['version']}, which does not "
           "understand nested nodegraphs and complains about them")
-    print()
+    print(f"\n{_load()} (the machine may be shared: the ratios come from alternating runs)")
     print(f"{'ratio ours/theirs':58s} {'wall':>7} {'CPU':>7}")
     _ratio("whole validate vs PyMaterialX's, its data library set", whole[OURS_BESIDE], whole[THEIRS_LIBRARY], 0.5)
     _ratio("whole validate vs PyMaterialX's, no data library", whole[OURS_WHOLE], whole[THEIRS_BARE], None,

@@ -3,7 +3,7 @@
 Security: a MaterialX document never needs a DTD, so any ``<!DOCTYPE``/``<!ENTITY`` is refused before a
 parser sees the bytes; that closes entity expansion (billion laughs) and XXE at once. lxml is then run with
 entity resolution, DTD loading and the network all off. XIncludes are resolved here, not by libxml2, against
-the including file's folder and the search path only; URLs are refused.
+the including file's folder and the search path only (``read_include.py``); URLs are refused.
 
 A plain document (no namespace, no prefixed name, an encoding expat decodes, nothing to recover: nearly every
 file) is read by expat straight into the model (``read_fast.py``); anything else, or anything that path gives up
@@ -26,9 +26,10 @@ import xml.parsers.expat
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from .errors import Issue, MtlxIncludeError, MtlxParseError, MtlxSecurityError, Severity
-from .model import NO_NSDECLS, XINCLUDE_NS, Comment, Document, Element, Include, make_element
+from .errors import Issue, MtlxParseError, MtlxSecurityError, Severity
+from .model import NO_NSDECLS, XINCLUDE_NS, Comment, Document, Element, make_element
 from .read_fast import element_text, read_plain
+from .read_include import load_includes, real_path
 
 # lxml.etree, imported when the general reader first runs: plain documents never need it, and its import is a
 # tenth of a small document's whole validate process.
@@ -36,7 +37,6 @@ etree = None
 _SENTINEL_NS = "urn:x-mtlx-undeclared:"
 _DTD_RE = re.compile(rb"<!(DOCTYPE|ENTITY)", re.IGNORECASE)
 _DECL_RE = re.compile(rb"^\s*(<\?xml[^>]*\?>)")
-_URL_RE = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]+:")
 _PREFIX_RE = re.compile(r"[<\s/]([A-Za-z_][\w.-]*):[A-Za-z_][\w.-]*")
 _RUN_TOGETHER_RE = re.compile(r"<([A-Za-z_][\w:]*)=")
 _ENCODING_RE = re.compile(rb"""^\s*<\?xml[^>]*?\sencoding\s*=\s*["']([A-Za-z0-9._-]+)["']""")
@@ -64,8 +64,8 @@ def read_file(path: str | os.PathLike, search_paths: Sequence[str | os.PathLike]
         data = path.read_bytes()
     except OSError as exc:
         raise MtlxParseError(f"cannot read file: {exc.strerror or exc}", str(path)) from None
-    roots = [_real(path.parent)] + [_real(Path(p)) for p in search_paths]
-    return _read(data, str(path), roots, strict, stack=[_real(path)], cache={})
+    roots = [real_path(path.parent)] + [real_path(Path(p)) for p in search_paths]
+    return _read(data, str(path), roots, strict, stack=[real_path(path)], cache={})
 
 
 def read_string(text: str | bytes, filename: str | None = None, search_paths: Sequence[str | os.PathLike] = (),
@@ -73,12 +73,8 @@ def read_string(text: str | bytes, filename: str | None = None, search_paths: Se
     """Read a document from memory; includes resolve against the filename's folder and the search path."""
     data = text.encode("utf-8") if isinstance(text, str) else text
     base = Path(filename).parent if filename else Path.cwd()
-    roots = [_real(base)] + [_real(Path(p)) for p in search_paths]
+    roots = [real_path(base)] + [real_path(Path(p)) for p in search_paths]
     return _read(data, filename or "<string>", roots, strict, stack=[], cache={})
-
-
-def _real(path: Path) -> Path:
-    return Path(os.path.realpath(path))
 
 
 def _read(data: bytes, filename: str, roots: list[Path], strict: bool, stack: list[Path],
@@ -98,7 +94,7 @@ def _read(data: bytes, filename: str, roots: list[Path], strict: bool, stack: li
     match = _DECL_RE.match(data)
     doc.xml_declaration = match.group(1).decode("ascii", "replace") if match else None
     if not plain:  # an <xi:include> has a prefix: a plain document has none
-        _load_includes(doc, filename, roots, strict, stack, cache)
+        load_includes(doc, filename, roots, strict, stack, cache, _read)
     return doc
 
 
@@ -498,61 +494,6 @@ def _parse_with_expat(data: bytes, filename: str, builder: _Builder) -> None:
     except xml.parsers.expat.ExpatError as exc:
         message = xml.parsers.expat.ErrorString(exc.code)
         raise MtlxParseError(f"malformed XML: {message} (column {exc.offset + 1})", filename, exc.lineno) from None
-
-
-# -- XInclude ---------------------------------------------------------------------------------------------------
-def _load_includes(doc: Document, filename: str, roots: list[Path], strict: bool, stack: list[Path],
-                   cache: dict[Path, Document]) -> None:
-    includes = [el for el in doc.walk() if isinstance(el, Include)]
-    if not includes:
-        return
-    base = Path(filename).parent if filename and not filename.startswith("<") else roots[0]
-    for inc in includes:
-        target = _resolve_href(inc, filename, base, roots)
-        if target in stack:
-            chain = " -> ".join(p.name for p in [*stack, target])
-            raise MtlxIncludeError(f"include cycle: {chain}", filename, inc.line, inc.name_path)
-        if target not in cache:
-            try:
-                data = target.read_bytes()
-            except OSError as exc:
-                raise MtlxIncludeError(f"cannot read included file '{inc.href}': {exc.strerror or exc}", filename,
-                                       inc.line, inc.name_path) from None
-            cache[target] = _read(data, str(target), roots, strict, [*stack, target], cache)
-        doc.included.append((inc, cache[target]))
-
-
-def _resolve_href(inc: Include, filename: str, base: Path, roots: list[Path]) -> Path:
-    href = inc.href
-    if not href:
-        raise MtlxIncludeError("<xi:include> has no href", filename, inc.line)
-    if _URL_RE.match(href) and not re.match(r"^[A-Za-z]:[\\/]", href):
-        raise MtlxIncludeError(f"include '{href}' is a URL; only files beside the document or on the search "
-                               "path can be included", filename, inc.line)
-    candidates = [base / href] + [r / href for r in roots[1:]]
-    for cand in candidates:
-        real = _real(cand)
-        if not any(real == r or r in real.parents for r in roots):
-            continue
-        if _is_file(real):
-            return real
-    # Distinguish "escapes the allowed folders" from "missing" for a precise message.
-    for cand in candidates:
-        real = _real(cand)
-        if _is_file(real) and not any(real == r or r in real.parents for r in roots):
-            raise MtlxIncludeError(
-                f"include '{href}' resolves to {real}, outside the document's folder and the search path",
-                filename, inc.line)
-    looked = ", ".join(str(c.parent) for c in candidates)
-    raise MtlxIncludeError(f"included file '{href}' not found (looked in {looked})", filename, inc.line)
-
-
-def _is_file(path: Path) -> bool:
-    # A name too long for the file system (ENAMETOOLONG) or an unreadable folder is simply not a file to include.
-    try:
-        return path.is_file()
-    except OSError:
-        return False
 
 
 __all__ = ["XINCLUDE_NS", "read_file", "read_string"]

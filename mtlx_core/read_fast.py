@@ -15,13 +15,17 @@ either path runs; one that slips through to expat still ends this path.
 
 from __future__ import annotations
 
+import re
 import xml.parsers.expat
 
-from .model import NO_NSDECLS, Comment, Document, Element, element_class, paused_collection
+from .model import NO_NSDECLS, Comment, Document, Element, Input, element_class, paused_collection
 
 # libxml2's nesting limit. A deeper document is the general reader's too: it reads those with expat on its own
 # (and a test holds it to that).
 LIBXML2_MAX_DEPTH = 2048
+# A '>' followed, after any XML whitespace, by something other than '<': text (possessive, so that a long run of
+# whitespace is scanned once).
+_TEXT_AFTER_TAG_RE = re.compile(rb">[ \t\r\n]*+[^< \t\r\n]")
 
 
 class _NotPlainError(Exception):
@@ -43,7 +47,6 @@ def read_plain(data: bytes, filename: str) -> Document | None:
     classes: dict[str, dict[str, type[Element]]] = {}
     new = object.__new__
     push = stack.append
-    pop = stack.pop
 
     # One string object per distinct attribute value: types, interface names and the node names that
     # connections repeat recur thousands of times in a large document.
@@ -65,6 +68,9 @@ def read_plain(data: bytes, filename: str) -> Document | None:
     def start(tag: str, attrs: dict[str, str]) -> None:
         for key, value in attrs.items():
             attrs[key] = same(value, value)
+        if ends:  # close the elements that ended since the last start tag (inline: this runs for nearly every tag)
+            del stack[-len(ends):]
+            ends.clear()
         if len(stack) >= LIBXML2_MAX_DEPTH:
             raise _NotPlainError
         parent = stack[-1]
@@ -73,20 +79,43 @@ def read_plain(data: bytes, filename: str) -> Document | None:
         except KeyError:
             cls = _classify(classes, tag, parent.tag)
         # The fields Element.__init__ sets (a test checks that every slot is), without its copy of the attributes:
-        # expat's dict is new and ours.
-        el = new(cls)
-        el.tag = tag
-        el.attrs = attrs
-        el.nsdecls = NO_NSDECLS
-        el.children = []
-        el.parent = parent
-        el.line = parser.CurrentLineNumber
-        el.text = None
-        el._index = None
+        # expat's dict is new and ours. Inputs, most elements of a document, have a branch of their own: each
+        # attribute store then always sees one class, which Python's specializing interpreter makes cheap (mixed
+        # classes at one store make it fall back to a generic lookup every time).
+        if cls is Input:
+            el = new(Input)
+            el.tag = tag
+            el.attrs = attrs
+            el.nsdecls = NO_NSDECLS
+            el.children = []
+            el.parent = parent
+            el.line = parser.CurrentLineNumber
+            el.text = None
+            el._index = None
+        else:
+            el = new(cls)
+            el.tag = tag
+            el.attrs = attrs
+            el.nsdecls = NO_NSDECLS
+            el.children = []
+            el.parent = parent
+            el.line = parser.CurrentLineNumber
+            el.text = None
+            el._index = None
         parent.children.append(el)
         push(el)
 
+    # Expat hands each end tag to ``ends.append`` (a C call, where a Python handler would cost as much as a start
+    # tag's), and whatever comes next (a start tag, a comment, text) first closes the elements that ended.
+    ends: list[str] = []
+
+    def close() -> None:
+        del stack[-len(ends):]
+        ends.clear()
+
     def comment(text: str) -> None:
+        if ends:
+            close()
         c = Comment(text, parser.CurrentLineNumber)
         if stack:
             c.parent = stack[-1]
@@ -96,15 +125,14 @@ def read_plain(data: bytes, filename: str) -> Document | None:
         else:
             prolog.append(c)
 
-    def end(_tag: str) -> None:
-        pop()
-
     def refuse(*_args: object) -> None:
         raise _NotPlainError
 
     texts: dict[int, tuple[Element, list[str]]] = {}
 
     def character_data(text: str) -> None:
+        if ends:
+            close()
         if stack:
             entry = texts.get(id(stack[-1]))
             if entry is None:
@@ -113,7 +141,7 @@ def read_plain(data: bytes, filename: str) -> Document | None:
                 entry[1].append(text)
 
     parser.StartElementHandler = start_root
-    parser.EndElementHandler = end
+    parser.EndElementHandler = ends.append
     parser.CommentHandler = comment
     parser.StartDoctypeDeclHandler = refuse
     parser.EntityDeclHandler = refuse
@@ -159,13 +187,10 @@ def _classify(classes: dict[str, dict[str, type[Element]]], tag: str, parent_tag
 def _may_have_text(data: bytes) -> bool:
     """Whether any element may hold text other than whitespace (a false yes only costs time).
 
-    With the whitespace taken out, each '>' of a document without text is followed by '<', except the last one;
-    CDATA sections are text too.
+    In a document without text, each '>' is followed by XML whitespace (space, tab, CR, LF) up to a '<' or the end;
+    a '>' inside a comment or an attribute value can only give a false yes. CDATA sections are text too.
     """
-    if b"<![CDATA[" in data:
-        return True
-    squeezed = data.translate(None, b" \t\r\n")
-    return squeezed.count(b">") - squeezed.count(b"><") != int(squeezed.endswith(b">"))
+    return b"<![CDATA[" in data or _TEXT_AFTER_TAG_RE.search(data) is not None
 
 
 __all__ = ["element_text", "read_plain"]
