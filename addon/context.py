@@ -46,6 +46,10 @@ class ImportOptions:
     # from Cycles'), or "exact", bilinear filtering and colour decode in nodes, alike in Cycles, Eevee and
     # MaterialX (imp/filtering.py, table/image_exact.py).
     image_filtering: str = "blender"
+    # What a node without an exact native recipe becomes: "native", Blender's closest nodes (labelled approximate,
+    # rendered by every engine), or "osl", a Script node running MaterialX's own OSL for it, exact but rendered only
+    # by Cycles on the CPU or OptiX with Open Shading Language on (imp/osl_plan.py).
+    approximate: str = "native"
 
 
 @dataclass
@@ -67,6 +71,8 @@ class ImportReport:
     # Per category whose library nodedef comes from a file of another version than the document's (as read):
     # {category, version, release, file} (mtlx_core.library_versions); ``info`` says the same in lines.
     library_versions: list[dict[str, str]] = field(default_factory=list)
+    # Nodes imported as OSL Script nodes (the approximate="osl" option): {name_path, nodedef, text}.
+    osl_nodes: list[dict[str, str]] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {
@@ -77,6 +83,7 @@ class ImportReport:
             "info": self.info,
             "renamed": self.renamed,
             "library_versions": self.library_versions,
+            "osl_nodes": self.osl_nodes,
         }
 
 

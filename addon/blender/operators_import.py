@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import bpy
-from bpy.props import BoolProperty, CollectionProperty, FloatVectorProperty, StringProperty
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatVectorProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..context import DOCUMENT_KEY, ImportOptions, ImportReport, is_top_level
-from .preferences import image_filtering, import_options_from, preferences
+from .preferences import APPROXIMATE_ITEMS, approximate_choice, image_filtering, import_options_from, preferences
 
 if TYPE_CHECKING:  # the builder loads the whole table: not at registration
     from ..imp.builder import BuildResult
@@ -299,6 +299,10 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
         description="Filter Linear images in nodes (four Closest lookups, the colour decode after the blend), "
                     "the same in Cycles, Eevee and MaterialX, instead of one editable Image Texture node "
                     "(starts from the add-on preference)")
+    approximate: EnumProperty(  # type: ignore[valid-type]
+        name="Inexact Nodes", default="native", items=APPROXIMATE_ITEMS, options={"SKIP_SAVE"},
+        description="What a node Blender has no exact node for becomes (starts from the add-on preference); "
+                    "with Exact (OSL), enable Open Shading Language in Cycles' render properties to see it")
     assign_to_object: StringProperty(  # type: ignore[valid-type]
         name="Assign to Object", default="", options={"SKIP_SAVE"},
         description="Object that gets the first imported material in its active slot "
@@ -314,12 +318,15 @@ class IMPORT_SCENE_OT_materialx(bpy.types.Operator, ImportHelper):  # noqa: N801
         layout.use_property_split = True
         layout.prop(self, "strict")
         layout.prop(self, "exact_image_filtering")
+        layout.prop(self, "approximate")
         layout.prop_search(self, "assign_to_object", bpy.data, "objects")
 
     def invoke(self, context, event):
         props = self.properties
         if not props.is_property_set("exact_image_filtering"):  # the dialog's checkbox shows the preference
             self.exact_image_filtering = image_filtering(self, preferences(context)) == "exact"
+        if not props.is_property_set("approximate"):
+            self.approximate = approximate_choice(self, preferences(context))
         if props.is_property_set("filepath") or props.is_property_set("directory"):
             # Drag and drop (the FileHandler) or a script passing a file: aim at what is under the cursor.
             self.aim_drop(context, event)

@@ -22,6 +22,12 @@ ROOT_PACKAGE = __package__.rpartition(".")[0]  # this module lives in <root>.add
 # ExportOptions.surface values, spelled as the export operator spells them.
 SURFACE_MODELS = ("open_pbr", "standard")
 _PATH_KINDS = (("LIBRARY", "Library", "MaterialX library folders"), ("TEXTURE", "Texture", "Texture folders"))
+# The import option ``approximate`` (imp/osl_plan.py), for the preference and the import dialog alike.
+APPROXIMATE_ITEMS = (
+    ("native", "Native Approximation", "Blender's closest nodes, labelled approximate with their measured error; "
+                                       "they render in Eevee and every Cycles device"),
+    ("osl", "Exact (OSL)", "A Script node running MaterialX's own OSL, embedded in the file: exact, but rendered "
+                           "only by Cycles on the CPU or OptiX with Open Shading Language on (never by Eevee)"))
 
 
 class MATERIALX_PG_path(bpy.types.PropertyGroup):  # noqa: N801 (Blender's naming rule)
@@ -87,6 +93,11 @@ class MaterialXPreferences(bpy.types.AddonPreferences):
                                       "differs from Cycles' and MaterialX's"),
                ("exact", "Exact", "Bilinear filtering and the colour decode in nodes (four Closest lookups): the "
                                   "same in Cycles, Eevee and MaterialX")))
+    approximate: EnumProperty(  # type: ignore[valid-type]
+        name="Inexact Nodes", default="native",
+        description="What a MaterialX node Blender has no exact node for becomes (cell and Worley noise, the "
+                    "vector noises' 2nd and 3rd channels, ...); the import dialog starts from this",
+        items=APPROXIMATE_ITEMS)
     export_surface: EnumProperty(  # type: ignore[valid-type]
         name="Surface Model", default="open_pbr",
         description="MaterialX surface shader a Principled BSDF is exported as",
@@ -109,7 +120,9 @@ class MaterialXPreferences(bpy.types.AddonPreferences):
                 row.prop(item, "path", text="")
                 op = row.operator(MATERIALX_OT_path_remove.bl_idname, text="", icon="X")
                 op.kind, op.index = kind, index
-        layout.column(heading="Import Defaults").prop(self, "image_filtering")
+        col = layout.column(heading="Import Defaults")
+        col.prop(self, "image_filtering")
+        col.prop(self, "approximate")
         col = layout.column(heading="Export Defaults")
         col.prop(self, "export_surface")
         col.prop(self, "export_flatten")
@@ -136,6 +149,7 @@ def import_options_from(operator: bpy.types.Operator, context: bpy.types.Context
         texture_paths=_folders(prefs.texture_paths) if prefs else (),
         strict=bool(getattr(operator, "strict", False)),
         image_filtering=image_filtering(operator, prefs),
+        approximate=approximate_choice(operator, prefs),
     )
 
 
@@ -145,6 +159,14 @@ def image_filtering(operator: bpy.types.Operator, prefs: MaterialXPreferences | 
     if props is not None and props.is_property_set("exact_image_filtering"):
         return "exact" if operator.exact_image_filtering else "blender"
     return prefs.image_filtering if prefs is not None else "blender"
+
+
+def approximate_choice(operator: bpy.types.Operator, prefs: MaterialXPreferences | None) -> str:
+    """The operator's Inexact Nodes where it was set (the dialog, a script), else the preference."""
+    props = getattr(operator, "properties", None)
+    if props is not None and props.is_property_set("approximate"):
+        return operator.approximate
+    return prefs.approximate if prefs is not None else "native"
 
 
 @dataclass(frozen=True)

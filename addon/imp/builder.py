@@ -23,10 +23,11 @@ from ..blender import compat
 from ..context import ImportContext, Progress, is_shared_group, is_top_level
 from ..table.recipe import Recipe
 from ..table.types import socket_type
-from . import hooks
+from . import hooks, osl_fallback
 from .layout import layout_tree
+from .osl_plan import OSL_KIND
 from .plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, TreePlan
-from .sockets import SocketLayout, by_identifier, set_socket_value, socket_layout, write_inputs
+from .sockets import SocketLayout, by_identifier, read_inputs, set_socket_value, socket_layout, write_inputs
 
 
 @dataclass
@@ -63,6 +64,12 @@ class TreeBuilder:
         # plan key -> how many levels of groups the group holds, itself included (recipe groups and placeholders: 1)
         self._levels: dict[str, int] = {}
         self._checked: set[int] = set()  # ids of the recipes whose sockets were checked against this Blender's node
+        # (id(one-node recipe), id(layout), node type) -> a fresh node's input values (read_inputs)
+        self._fresh: dict[tuple[int, int, str], list[float]] = {}
+        self._gaps_checked: set[tuple] = set()  # (nodedef, id(recipe), output types) whose render gaps were said
+        self._single: dict[int, bool] = {}  # id(recipe) -> recipe.is_single
+        # (id(one-node recipe), id(layout)) -> its BuiltNode input and output socket indices
+        self._native_sockets: dict[tuple[int, int], tuple[dict[str, list[int]], dict[str, int]]] = {}
         # (node type, node group, inputs, outputs) -> the node's socket layout, read once
         self._layouts: dict[tuple[str, int, int, int], SocketLayout] = {}
 
@@ -143,7 +150,14 @@ class TreeBuilder:
     def _inner_levels(self, tp: TreePlan) -> int:
         """The deepest nesting among the group nodes of a tree (every group it instances is built before)."""
         return max((self._levels.get(np_.group, 1) if np_.recipe is None else 1
-                    for np_ in tp.nodes if np_.recipe is None or not np_.recipe.is_single), default=0)
+                    for np_ in tp.nodes if np_.recipe is None or not self._is_single(np_.recipe)), default=0)
+
+    def _is_single(self, recipe: Recipe) -> bool:
+        """``recipe.is_single``, worked out once per recipe (a property that walks the recipe's inputs)."""
+        single = self._single.get(id(recipe))
+        if single is None:
+            single = self._single[id(recipe)] = recipe.is_single
+        return single
 
     def _build_material(self, tp: TreePlan) -> None:
         mat = bpy.data.materials.new(tp.name)
@@ -208,7 +222,11 @@ class TreeBuilder:
     def _make_node(self, tree, np_: NodePlan, linked: frozenset[str] = frozenset()) -> BuiltNode:
         # input index -> (MaterialX type, or None for a socket value, value): written at once, after the props
         pending: dict[int, tuple[str | None, object]] = {}
-        if np_.recipe is not None and np_.recipe.is_single:
+        single = np_.recipe is not None and self._is_single(np_.recipe)
+        if np_.kind == OSL_KIND:  # the approximate="osl" option: a Script node running MaterialX's OSL
+            node, inputs, outputs, layout = osl_fallback.script_node(tree, np_, self.ctx)
+            built = BuiltNode(node, inputs=inputs, outputs=outputs, layout=layout)
+        elif single:
             built = self._native(tree, np_.recipe, set(np_.values) | linked, pending)
         elif np_.recipe is not None:
             group, in_ids, out_ids = self._recipe_group(np_)
@@ -228,7 +246,14 @@ class TreeBuilder:
         for name, typed in np_.values.items():
             for index in built.inputs.get(name, ()):
                 pending[index] = typed
-        write_inputs(node, built.layout, pending)
+        current = None
+        if pending and single and built.layout.bulk:
+            # Every fresh node of a recipe holds the same values here (its type's defaults): read them once.
+            fresh = (id(np_.recipe), id(built.layout), node.bl_idname)
+            current = self._fresh.get(fresh)
+            if current is None:
+                current = self._fresh[fresh] = read_inputs(node, built.layout)
+        write_inputs(node, built.layout, pending, current)
         if np_.recipe is not None and np_.recipe.hook:
             hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
@@ -248,8 +273,13 @@ class TreeBuilder:
         """Say once per nodedef what this Blender renders wrong for a recipe it has no better one for
         (compat.render_gap: 4.5 reads boolean attributes as 0); the node is built as everywhere else."""
         nodedef = np_.props.get("mtlx_nodedef", np_.category)
+        out_types = tuple(dict.fromkeys(np_.interface[1].values()))
+        checked = (nodedef, id(np_.recipe), out_types)
+        if checked in self._gaps_checked:  # the same answer for every node of a nodedef
+            return
+        self._gaps_checked.add(checked)
         for spec in np_.recipe.nodes:
-            for mtype in dict.fromkeys(np_.interface[1].values()):
+            for mtype in out_types:
                 reason = compat.render_gap(spec.bl_idname, mtype)
                 if reason is not None and (nodedef, reason) not in self._missing:
                     self._missing.add((nodedef, reason))
@@ -265,14 +295,18 @@ class TreeBuilder:
         if id(recipe) not in self._checked:  # what this Blender's node lacks is the same for every node of a recipe
             self._checked.add(id(recipe))
             self._present(node, ins, [i for refs in recipe.inputs.values() for _, i in refs] + list(spec.defaults))
-        skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
-        for ident, value in spec.defaults.items():
-            if ident not in skip and ident in ins:
-                pending[ins[ident]] = (None, value)
-        inputs = {n: [ins[r[1]] for r in refs if r[1] in ins] for n, refs in recipe.inputs.items()}
-        outs = layout.outputs
-        return BuiltNode(node, inputs=inputs, outputs={n: outs[ref[1]] for n, ref in recipe.outputs.items()},
-                         layout=layout)
+        if spec.defaults:
+            skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
+            for ident, value in spec.defaults.items():
+                if ident not in skip and ident in ins:
+                    pending[ins[ident]] = (None, value)
+        sockets = self._native_sockets.get((id(recipe), id(layout)))
+        if sockets is None:  # the same for every node of a recipe; BuiltNodes only read them
+            outs = layout.outputs
+            sockets = self._native_sockets[(id(recipe), id(layout))] = (
+                {n: [ins[r[1]] for r in refs if r[1] in ins] for n, refs in recipe.inputs.items()},
+                {n: outs[ref[1]] for n, ref in recipe.outputs.items()})
+        return BuiltNode(node, inputs=sockets[0], outputs=sockets[1], layout=layout)
 
     def _present(self, node: bpy.types.Node, sockets: dict[str, object], wanted: list[str],
                  group: tuple[str, Recipe, str] | None = None) -> dict[str, object]:

@@ -22,12 +22,13 @@ from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from ..table.types import FOUR_CHANNEL_TYPES, companion, is_companion
+from . import matrices
 
 
 def expand_sockets(sockets: Iterable[Any]) -> list[Any]:
     """Interface sockets (SocketPlans) with a Float companion after every color4/vector4 one."""
     out: list[Any] = []
-    for sp in sockets:
+    for sp in matrices.expand_sockets(sockets):  # a matrix port is its rows first
         out.append(sp)
         if sp.mtlx_type in FOUR_CHANNEL_TYPES and sp.socket_type:
             default = companion_value(sp.default) if sp.default is not None else None

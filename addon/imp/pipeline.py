@@ -26,6 +26,7 @@ from ...mtlx_core.upgrade import upgrade_document
 from ...mtlx_core.validate import validate_document
 from ..context import ImportContext, ImportOptions, ImportReport, Progress, is_shared_group, is_top_level
 from .filtering import apply_image_filtering
+from .osl_plan import apply_approximate, definition_preference
 from .plan import plan_document
 from .source import record_source
 
@@ -67,8 +68,10 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.info += describe(uses, read_version)
     progress(0.2, "planning")
     ctx.document = doc
-    plan = plan_document(doc, library)
+    plan = plan_document(doc, library, definition_preference(library, options))
     report.info += apply_image_filtering(plan, options)  # the image recipe the options ask for
+    osl_lines, report.osl_nodes = apply_approximate(plan, ctx, library)  # Script nodes, if the options ask
+    report.info += osl_lines
     # A bad value validation reported already (with its line) is not reported again by the plan skipping it.
     reported = {(i.file, i.line, i.name_path) for i in issues if i.code == "bad-value"}
     plan_issues = [i for i in plan.issues if i.code != "bad-value" or (i.file, i.line, i.name_path) not in reported]

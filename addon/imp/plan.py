@@ -8,7 +8,11 @@ the document-level nodes they reach. Trees are listed in build order, innermost 
 because every bpy edit costs time proportional to the tree and to every tree that uses it (shared FACTS).
 Values written on inputs reach Blender in the working colour space and target units (convert.py), recorded so
 export writes them back as read. A color4/vector4 port also gets a companion Float socket for its 4th channel,
-in every interface, value and link (channels.py).
+in every interface, value and link (channels.py). The plan's data types are in plan_data.py, the materials and the
+document group in plan_scope.py.
+
+What every node of one nodedef shares (its interface and defaults) and what links ask of a node again (its nodedef,
+its default output, its parent's name path) are worked out once (5,000 nodes: 0.51 s -> 0.26 s CPU).
 """
 
 from __future__ import annotations
@@ -17,28 +21,35 @@ import contextlib
 import json
 import os
 import re
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable
 
 from ...mtlx_core.errors import Issue, MtlxError, Severity
 from ...mtlx_core.library import Library
-from ...mtlx_core.model import Comment, Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
+from ...mtlx_core.model import Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
 from ...mtlx_core.resolve import Resolver, resolved_filename
 from ...mtlx_core.validate_types import rough_match
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
-from ...mtlx_core.write import to_string
-from ..context import DOCUMENT_KEY, VIA_OUTPUTS
+from ..context import VIA_OUTPUTS
 from ..table.recipe import Recipe, port_types, recipe_for
-from ..table.types import FOUR_CHANNEL_TYPES, is_property_only, socket_type
-from . import channels
+from ..table.types import FOUR_CHANNEL_TYPES, is_matrix, is_property_only, socket_type
+from . import channels, matrices
 from .convert import ValueConverter
+from .plan_data import CONNECTING as _CONNECTING
+from .plan_data import (
+    GROUP_INPUT,
+    GROUP_OUTPUT,
+    LOCATION_SCALE,
+    MATERIAL_CATEGORIES,
+    ImportPlan,
+    LinkPlan,
+    NodePlan,
+    SocketPlan,
+    TreePlan,
+    element_props,
+)
+from .plan_scope import DocumentScope
 
-GROUP_INPUT = "__group_input__"
-GROUP_OUTPUT = "__group_output__"
-LOCATION_SCALE = 200.0  # Blender units per MaterialX xpos/ypos unit; export divides by the same factor
 MAX_PLACEHOLDER_INPUTS = 256  # sockets on a placeholder group; a node may list more (hostile input)
-MATERIAL_CATEGORIES = frozenset({"surfacematerial", "volumematerial"})
-_CONNECTING = ("nodename", "nodegraph", "interfacename", "output")
 # Nodes whose output is one of their inputs unchanged: a string or filename read through one is that input's.
 _PASS_THROUGH = {"constant": "value", "dot": "in"}
 # An absolute Windows path (drive letter or UNC share): on another system it names a file of the machine that
@@ -46,90 +57,15 @@ _PASS_THROUGH = {"constant": "value", "dot": "in"}
 _WINDOWS_ABSOLUTE = re.compile(r"^(?:[A-Za-z]:[\\/]|\\\\[^\\/]+[\\/])")
 
 
-@dataclass
-class SocketPlan:
-    name: str
-    mtlx_type: str
-    socket_type: str | None  # None: Blender can't hold this type as a socket; kept as a property
-    default: Value | None = None
-    attrs: dict[str, str] = field(default_factory=dict)
-
-
-@dataclass
-class NodePlan:
-    name: str
-    kind: str  # "recipe" | "group" | "placeholder" | "output"
-    category: str
-    recipe: Recipe | None = None
-    group: str | None = None  # key of the TreePlan a group node instances
-    values: dict[str, tuple[str, Value]] = field(default_factory=dict)
-    location: tuple[float, float] | None = None
-    props: dict[str, Any] = field(default_factory=dict)
-    label: str = ""
-    # Port types of the nodedef, by name: a multi-node recipe's group interface is made from them.
-    interface: tuple[dict[str, str], dict[str, str]] | None = None
-    # The nodedef's defaults: a multi-node recipe's group interface starts from them (unset inputs read these).
-    interface_defaults: dict[str, Value] = field(default_factory=dict)
-
-
-@dataclass
-class LinkPlan:
-    from_node: str
-    from_port: str
-    to_node: str
-    to_port: str
-
-
-@dataclass
-class TreePlan:
-    key: str
-    kind: str  # "group" | "material"
-    name: str
-    inputs: list[SocketPlan] = field(default_factory=list)
-    outputs: list[SocketPlan] = field(default_factory=list)
-    nodes: list[NodePlan] = field(default_factory=list)
-    links: list[LinkPlan] = field(default_factory=list)
-    props: dict[str, Any] = field(default_factory=dict)
-    depth: int = 0
-
-
-@dataclass
-class ImportPlan:
-    trees: list[TreePlan]
-    issues: list[Issue]
-    unsupported: list[dict[str, str]]
-
-    def tree(self, key: str) -> TreePlan:
-        return next(t for t in self.trees if t.key == key)
-
-
-def element_props(el: Element) -> dict[str, Any]:
-    """What export needs back and Blender can't hold: the element's attributes in order, and the layout of its
-    children in order: ports with their attributes, markers for child nodes and graphs (Blender holds those),
-    comments, and any other element (tokens, backdrops, unknown kinds) as its XML."""
-    layout: list[list[Any]] = []
-    for c in el.children:
-        if isinstance(c, Comment):
-            layout.append(["comment", c.text])
-        elif isinstance(c, (Input, Output)):
-            layout.append([c.tag, list(c.attrs.items())])
-        elif isinstance(c, (Node, NodeGraph)):
-            layout.append(["ref", c.name])
-        else:
-            layout.append(["xml", to_string(c)])
-    return {
-        "mtlx_category": el.tag,
-        "mtlx_name_path": el.name_path,
-        "mtlx_attrs": json.dumps(list(el.attrs.items())),
-        "mtlx_children": json.dumps(layout),
-    }
-
-
-class Planner:
+class Planner(DocumentScope):
     """Builds an ImportPlan for one document."""
 
-    def __init__(self, doc: Document, library: Library):
+    def __init__(self, doc: Document, library: Library,
+                 prefer_definition: Callable[[NodeDef], bool] | None = None):
         self.doc = doc
+        # A nodedef with an approximate recipe is planned as its nodegraph implementation where this says so
+        # (import option approximate="osl": the colour noises wrap the vector ones, which become exact).
+        self.prefer_definition = prefer_definition
         self.library = library.with_document(doc)
         self.resolver = Resolver(self.library)
         self.trees: dict[str, TreePlan] = {}
@@ -140,6 +76,13 @@ class Planner:
         self._instances: list[Node] = []  # node instances whose definitions are being planned, innermost last
         self._geompropdefs: dict[str, Element] | None = None
         self._geomprop_inputs: dict[int, tuple[tuple[str, str], ...]] = {}  # id(nodedef) -> (input, geomprop)
+        # id(nodedef) -> (port types, defaults, issues saying them): see _recipe_interface
+        self._recipe_interfaces: dict[int, tuple[tuple[dict[str, str], dict[str, str]], dict[str, Value],
+                                                 list[Issue]]] = {}
+        self._paths: dict[int, str] = {}  # id(element) -> its name path (_path)
+        self._depths: dict[int, int] = {}  # id(element) -> its depth (_depth)
+        self._matched: dict[int, NodeDef | None] = {}  # id(node) -> its nodedef (_match)
+        self._default_outputs: dict[int, str] = {}  # id(node) -> the output a link without output= reads
         self._graph_keys: dict[int, str] = {}
         self.converter = ValueConverter(self.library, doc)
 
@@ -174,13 +117,13 @@ class Planner:
     # -- nodegraphs -------------------------------------------------------------------------------------------
     def _graph_key(self, graph: NodeGraph) -> str:
         """A compound graph's plan key: its name path, or, inside a definition, below the definition's key."""
-        return self._graph_keys.get(id(graph), graph.name_path)
+        return self._graph_keys.get(id(graph)) or self._path(graph)
 
     def _plan_graph(self, graph: NodeGraph, prefix: str = "") -> None:
-        key = f"{prefix}/{graph.name_path}" if prefix else graph.name_path
+        key = f"{prefix}/{self._path(graph)}" if prefix else self._path(graph)
         self._graph_keys[id(graph)] = key
-        tree = TreePlan(key=key, kind="group", name=key, depth=graph.depth)
-        tree.props = element_props(graph)
+        tree = TreePlan(key=key, kind="group", name=key, depth=self._depth(graph))
+        tree.props = element_props(graph, self._path(graph))
         tree.inputs = [self._socket(i) for i in graph.inputs()]
         for port, sp in zip(graph.inputs(), tree.inputs, strict=True):
             if sp.default is not None:
@@ -212,7 +155,8 @@ class Planner:
     def _plan_members(self, tree: TreePlan, members: list[Element]) -> None:
         for el in members:
             if isinstance(el, NodeGraph):
-                node = NodePlan(el.name, "group", "nodegraph", group=self._graph_key(el), props=element_props(el))
+                node = NodePlan(el.name, "group", "nodegraph", group=self._graph_key(el),
+                                props=element_props(el, self._path(el)))
                 self._place(node, el)
                 tree.nodes.append(node)
                 for port in el.inputs():
@@ -231,7 +175,7 @@ class Planner:
 
     # -- nodes ------------------------------------------------------------------------------------------------
     def _plan_node(self, tree: TreePlan, el: Node) -> NodePlan:
-        nodedef = self.library.match(el)
+        nodedef = self._match(el)
         ignored: set[str] = set()
         if nodedef is None:
             # MaterialX's rough match: inputs the nodedef doesn't declare (validation warned) are ignored.
@@ -239,23 +183,21 @@ class Planner:
             if rough is not None:
                 nodedef, undeclared = rough
                 ignored = {i.name for i in undeclared}
-        props = element_props(el)
+        props = element_props(el, self._path(el))
         if nodedef is not None:
             props["mtlx_nodedef"] = nodedef.name
         node = NodePlan(el.name, "placeholder", el.category, props=props)
         self._place(node, el)
         recipe = recipe_for(nodedef) if nodedef is not None else None
+        if recipe is not None and not recipe.exact and self.prefer_definition is not None and \
+                self.prefer_definition(nodedef):
+            recipe = None
         if el.category in MATERIAL_CATEGORIES and recipe is not None:
             node.kind = "output"
         if recipe is not None:
             node.kind = node.kind if node.kind == "output" else "recipe"
             node.recipe = recipe
-            node.interface = port_types(nodedef)
-            declared = (self.library.nodedef_input(nodedef, n) for n in node.interface[0])
-            node.interface_defaults = {i.name: v for i in declared
-                                       if i is not None and "value" in i.attrs and (v := self._value(i)) is not None}
-            carried = set(recipe.inputs) | set(recipe.outputs)
-            channels.expand_interface(node.interface, node.interface_defaults, carried.__contains__)
+            node.interface, node.interface_defaults = self._recipe_interface(nodedef, recipe)
             if not recipe.exact:
                 self._issue(Severity.INFO, f"'{el.category}' maps to Blender approximately: {recipe.note}", el)
         elif nodedef is not None and self.library.implementation_graph(nodedef) is not None:
@@ -274,6 +216,65 @@ class Planner:
         if nodedef is not None:
             self._default_geomprops(tree, el, nodedef)
         return node
+
+    def _recipe_interface(self, nodedef: NodeDef, recipe: Recipe
+                          ) -> tuple[tuple[dict[str, str], dict[str, str]], dict[str, Value]]:
+        """A recipe node's interface (port types, companions included) and its nodedef defaults: worked out once
+        per nodedef, each node getting its own copies (later passes edit a node's in place). A nodedef default
+        that doesn't parse is said for every node, as the first one said it."""
+        cached = self._recipe_interfaces.get(id(nodedef))
+        if cached is None:
+            said = len(self.issues)
+            interface = port_types(nodedef)
+            declared = (self.library.nodedef_input(nodedef, n) for n in interface[0])
+            defaults = {i.name: v for i in declared
+                        if i is not None and "value" in i.attrs and (v := self._value(i)) is not None}
+            carried = set(recipe.inputs) | set(recipe.outputs)
+            channels.expand_interface(interface, defaults, carried.__contains__)
+            matrices.expand_interface(interface, defaults, nodedef, self.library)  # rows (matrices.py)
+            cached = self._recipe_interfaces[id(nodedef)] = (interface, defaults, self.issues[said:])
+        else:
+            self.issues += cached[2]
+        (ins, outs), defaults, _ = cached
+        return (dict(ins), dict(outs)), dict(defaults)
+
+    def _path(self, el: Element) -> str:
+        """``el.name_path``, remembered for the element and every ancestor on the way up: each costs a walk up to
+        the document otherwise, and graphs nested 1,000 deep ask it of every level."""
+        paths = self._paths
+        found = paths.get(id(el))
+        if found is not None:
+            return found
+        chain: list[Element] = []
+        base = ""
+        current: Element | None = el
+        while current is not None and not isinstance(current, Document):
+            known = paths.get(id(current))
+            if known is not None:
+                base = known
+                break
+            chain.append(current)
+            current = current.parent
+        for item in reversed(chain):
+            own = item.attrs.get("name") or item.tag
+            base = paths[id(item)] = f"{base}/{own}" if base else own
+        return base
+
+    def _depth(self, graph: NodeGraph) -> int:
+        """``graph.depth`` (its ancestors, the document included), remembered like ``_path``."""
+        chain: list[Element] = []
+        depth = -1  # of the element above the chain: none yet
+        current: Element | None = graph
+        while current is not None:
+            known = self._depths.get(id(current))
+            if known is not None:
+                depth = known
+                break
+            chain.append(current)
+            current = current.parent
+        for item in reversed(chain):
+            depth = self._depths[id(item)] = depth + 1
+        return depth
 
     def _default_geomprops(self, tree: TreePlan, el: Node, nodedef: NodeDef) -> None:
         """An input left unset whose nodedef names a ``defaultgeomprop`` (UV0, Nworld, …) reads that geometric
@@ -325,7 +326,7 @@ class Planner:
         can't carry strings, so each instance's file names are baked into its own copy.
         """
         per_instance = any(is_property_only(i.type) for i in nodedef.inputs())
-        key = f"mx/{nodedef.name}" + (f"/{instance.name_path}" if per_instance else "")
+        key = f"mx/{nodedef.name}" + (f"/{self._path(instance)}" if per_instance else "")
         if key in self._pending:
             self._issue(Severity.ERROR, f"nodedef '{nodedef.name}' is implemented by a graph that uses itself "
                         "(a recursive definition can't be expanded)", instance)
@@ -377,10 +378,13 @@ class Planner:
         except MtlxError as exc:
             self._issue(Severity.ERROR, exc.message, port)
             return
-        if node is not None and is_property_only(port.type):
+        if node is not None and is_property_only(port.type) and not is_matrix(port.type):
             self._property_value(port, node)
             return
         if hop is None:
+            if node is not None and is_matrix(port.type):  # its rows (matrices.py)
+                matrices.write_value(node, port)
+                return
             if node is not None and "value" in port.attrs:
                 value = self._value(port)
                 if value is not None:
@@ -405,6 +409,8 @@ class Planner:
                 via = json.loads(node.props.get(VIA_OUTPUTS, "{}"))
                 via[port.name] = [port.attrs["output"], target.name, hop.output or self._default_output(target)]
                 node.props[VIA_OUTPUTS] = json.dumps(via)
+        if is_matrix(port.type) and matrices.fold(self, port, node):
+            return  # a constant matrix: its value on the rows
         if isinstance(target, Node):
             link = LinkPlan(target.name, hop.output or self._default_output(target), to_node, to_port)
         elif isinstance(target, Output) and isinstance(target.parent, NodeGraph):
@@ -417,6 +423,8 @@ class Planner:
         if port.type in FOUR_CHANNEL_TYPES:  # the 4th channel travels beside it (dropped later where it can't)
             tree.links.append(LinkPlan(link.from_node, channels.companion(link.from_port), to_node,
                                        channels.companion(to_port)))
+        elif is_matrix(port.type):  # one link per row
+            tree.links.extend(matrices.row_links(link, port.type))
 
     def _negative_colour(self, tree: TreePlan, node: NodePlan, port: Port, value: tuple) -> None:
         """Blender colour sockets clamp a written value at 0, but a link carries any value: a colour with a
@@ -498,77 +506,29 @@ class Planner:
             source = inner
 
     def _default_output(self, node: Node) -> str:
-        outs = node.outputs()
-        if outs:
-            return outs[0].name
-        nd = self.library.match(node)
-        return nd.outputs()[0].name if nd is not None and nd.outputs() else "out"
+        name = self._default_outputs.get(id(node))
+        if name is None:  # once per node: links from it ask again, and matching a node costs a walk of its ports
+            outs = node.outputs()
+            if outs:
+                name = outs[0].name
+            else:
+                nd = self._match(node)
+                name = nd.outputs()[0].name if nd is not None and nd.outputs() else "out"
+            self._default_outputs[id(node)] = name
+        return name
 
-    # -- the document scope: materials and loose document-level nodes ----------------------------------------
-    def _plan_document_scope(self) -> None:
-        doc_nodes = [n for n in self.doc.children if isinstance(n, Node)]
-        covered: set[int] = set()
-        for mat in [n for n in doc_nodes if n.category in MATERIAL_CATEGORIES]:
-            members = self._upstream_members(mat)
-            covered.update(id(m) for m in members)
-            tree = TreePlan(key=f"material:{mat.name}", kind="material", name=mat.name, props=element_props(mat))
-            self._plan_members(tree, members)
-            self._add_tree(tree)
-        loose = [n for n in doc_nodes if id(n) not in covered]
-        outputs = [o for o in self.doc.children if isinstance(o, Output)]
-        # A top-level graph input left to its defaultgeomprop reads the geometry only where the graph is used:
-        # the document group is where it is used as the document means it (a helper node feeds the input).
-        reads_geometry = any(i.get("defaultgeomprop") and not any(a in i.attrs for a in (*_CONNECTING, "value"))
-                             for g in self.doc.nodegraphs() if not g.is_functional for i in g.inputs())
-        if loose or outputs or reads_geometry:
-            stem = (self.doc.filename or "document").replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
-            tree = TreePlan(key=DOCUMENT_KEY, kind="group", name=f"{stem} (document)", props={"mtlx_document": 1})
-            graphs = [g for g in self.doc.nodegraphs() if not g.is_functional]
-            self._plan_members(tree, [*loose, *graphs])
-            tree.outputs = channels.expand_sockets(self._socket(o) for o in outputs)
-            for out in outputs:
-                self._link_port(tree, out, GROUP_OUTPUT, out.name)
-            self._add_tree(tree)
-
-    def _upstream_members(self, start: Node) -> list[Element]:
-        """Document-level nodes and nodegraphs a material reads, in document order."""
-        seen: dict[int, Element] = {id(start): start}
-        stack: list[Element] = [start]
-        while stack:
-            el = stack.pop()
-            for port in el.inputs() if isinstance(el, (Node, NodeGraph)) else ():
-                try:
-                    hop = self.resolver.step(port)
-                except MtlxError:
-                    continue
-                if hop is None:
-                    continue
-                target = hop.element
-                if isinstance(target, Output) and target.parent is self.doc:
-                    try:
-                        hop = self.resolver.step(target)
-                    except MtlxError:
-                        continue  # said where the link is planned
-                    if hop is None:
-                        continue
-                    target = hop.element
-                owner = target if isinstance(target, Node) else target.parent
-                if isinstance(owner, (Node, NodeGraph)) and owner.parent is self.doc and id(owner) not in seen:
-                    seen[id(owner)] = owner
-                    stack.append(owner)
-        return [c for c in self.doc.children if id(c) in seen]
-
-    def _through_document_output(self, out: Output):
-        """The step a document-level <output> takes (None: it holds no connection, or it dangles: said once)."""
+    def _match(self, node: Node) -> NodeDef | None:
+        """``library.match``, once per node (its node is planned and read by links)."""
         try:
-            return self.resolver.step(out)
-        except MtlxError as exc:
-            self._issue(Severity.ERROR, exc.message, out)
-            return None
+            return self._matched[id(node)]
+        except KeyError:
+            found = self._matched[id(node)] = self.library.match(node)
+            return found
 
     def _issue(self, severity: Severity, message: str, el: Element, code: str = "") -> None:
         self.issues.append(Issue(severity, message, el.source_file, el.line, el.name_path, code))
 
 
-def plan_document(doc: Document, library: Library) -> ImportPlan:
-    return Planner(doc, library).plan()
+def plan_document(doc: Document, library: Library,
+                  prefer_definition: Callable[[NodeDef], bool] | None = None) -> ImportPlan:
+    return Planner(doc, library, prefer_definition).plan()

@@ -89,9 +89,18 @@ def socket_layout(node) -> SocketLayout:
     return SocketLayout(inputs, outputs, tuple(widths), tuple(offsets), size, bulk and bool(widths))
 
 
-def write_inputs(node, layout: SocketLayout, values: dict[int, tuple[str | None, Any]]) -> None:
+def read_inputs(node, layout: SocketLayout) -> list[float]:
+    """A node's input values as the flat list ``write_inputs`` writes (a bulk layout only)."""
+    flat = [0.0] * layout.size
+    node.inputs.foreach_get("default_value", flat)
+    return flat
+
+
+def write_inputs(node, layout: SocketLayout, values: dict[int, tuple[str | None, Any]],
+                 current: list[float] | None = None) -> None:
     """Write MaterialX values (input index -> (type or None, value)) into a node's inputs: in one ``foreach_set`` when
-    the layout allows it, else one socket at a time."""
+    the layout allows it, else one socket at a time. ``current``: the node's values as ``read_inputs`` gives them,
+    when the caller knows them already (a fresh node has its type's defaults); read from the node otherwise."""
     if not values:
         return
     if not layout.bulk:
@@ -99,8 +108,7 @@ def write_inputs(node, layout: SocketLayout, values: dict[int, tuple[str | None,
         for index, (mtype, value) in values.items():
             set_socket_value(sockets[index], mtype, value)
         return
-    flat = [0.0] * layout.size
-    node.inputs.foreach_get("default_value", flat)
+    flat = read_inputs(node, layout) if current is None else list(current)
     for index, (mtype, value) in values.items():
         width, at = layout.widths[index], layout.offsets[index]
         fitted = fit_value(mtype, value, width)

@@ -37,6 +37,48 @@ def companion(name: str) -> str:
 def is_companion(name: str) -> bool:
     return name.endswith(FOURTH)
 
+
+# A matrix is carried as its rows (imp/matrices.py, families/matrix.py): row 0 on a Vector socket named like the
+# port, row i on ``<port>.r<i>`` (``ROW``); a matrix44 row is a vector4, so each row also has its 4th-channel
+# companion (``<port>.w``, ``<port>.r1.w``, ...). A dot is never part of a MaterialX name, and ``.r<i>`` never
+# ends in ``.w``, so a row is neither a port nor mistaken for a 4th channel.
+MATRIX_SIZES = {"matrix33": 3, "matrix44": 4}
+ROW = ".r"
+
+
+def is_matrix(mtype: str) -> bool:
+    return mtype in MATRIX_SIZES
+
+
+def matrix_row(name: str, index: int) -> str:
+    """The socket holding the first three entries of row ``index`` of a matrix port."""
+    return name if index == 0 else f"{name}{ROW}{index}"
+
+
+def matrix_sockets(name: str, mtype: str) -> list[tuple[str, str]]:
+    """The sockets of a matrix port in interface order, each with the MaterialX type it holds: a vector3 per
+    row, and for a matrix44 a float after each row (its 4th entry)."""
+    out: list[tuple[str, str]] = []
+    for i in range(MATRIX_SIZES[mtype]):
+        out.append((matrix_row(name, i), "vector3"))
+        if mtype == "matrix44":
+            out.append((companion(matrix_row(name, i)), "float"))
+    return out
+
+
+def is_matrix_row(name: str) -> bool:
+    """A socket holding row 1, 2 or 3 of a matrix port (or its 4th entry): never a port of its own."""
+    base = name[: -len(FOURTH)] if name.endswith(FOURTH) else name
+    head, sep, index = base.rpartition(ROW)
+    return bool(sep and head and index in ("1", "2", "3"))
+
+
+def matrix_rows(mtype: str, value: Sequence[float]) -> list[tuple[float, ...]]:
+    """A matrix value (flat, row-major) as its rows."""
+    n = MATRIX_SIZES[mtype]
+    return [tuple(float(v) for v in value[i * n:(i + 1) * n]) for i in range(n)]
+
+
 SCALAR_TYPES = frozenset({"float", "integer", "boolean"})  # one-float sockets (Float, Int, Bool)
 # Blender socket kind (socket.type) -> the MaterialX type it reads back as on export.
 MTLX_TYPE_OF_SOCKET: dict[str, str] = {

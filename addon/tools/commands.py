@@ -38,6 +38,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Linear image lookups: one Image Texture node filtered by the renderer (blender), or "
                         "bilinear filtering and the colour decode in nodes, alike in Cycles, Eevee and MaterialX "
                         "(exact)")
+    p.add_argument("--approximate", choices=("native", "osl"), default="native",
+                   help="nodes Blender has no exact node for (cell and Worley noise, the vector noises' 2nd and 3rd "
+                        "channels, ...): Blender's closest nodes, which every engine renders (native), or a Script "
+                        "node running MaterialX's own OSL, exact but rendered only by Cycles on the CPU or OptiX "
+                        "with Open Shading Language on, which the saved scene then enables (osl)")
 
     p = sub.add_parser("export", help="export materials and node groups of a .blend to MaterialX")
     p.add_argument("blend", metavar="IN.blend")
@@ -115,12 +120,14 @@ def _import(args: argparse.Namespace) -> int:
     # the preferences and re-registers every add-on (Cycles among them): 0.7 of its 0.9 s on bpy 5.3.1.
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
     options = ImportOptions(search_paths=tuple(args.search_path), strict=args.strict,
-                            image_filtering=args.image_filtering)
+                            image_filtering=args.image_filtering, approximate=args.approximate)
     reports, results = [], []
     for document in documents:
         report, result = import_materialx(str(document), options)
         for line in [*report.errors, *report.warnings, *rename_lines(report.renamed)]:
             print(line, file=sys.stderr)
+        for record in report.osl_nodes:
+            print(f"{record['name_path']}: imported as OSL ({record['nodedef']}, text '{record['text']}')")
         reports.append(report)
         if result is not None:
             keep_imported(result)  # Blender saves only datablocks with users: a fake user keeps what was imported
@@ -139,12 +146,24 @@ def _import(args: argparse.Namespace) -> int:
         except (ValueError, RuntimeError) as exc:  # nothing renderable, or Blender refused to render
             print(f"{args.file}: error: --render: {exc}; the .blend is written without a render", file=sys.stderr)
             status = EXIT_ERRORS
+    if any(r.osl_nodes for r in reports):
+        _enable_osl(bpy.context.scene)
     if args.pack_images:
         bpy.ops.file.pack_all()
     out = str(Path(args.output).resolve())
     bpy.ops.wm.save_as_mainfile(filepath=out, check_existing=False)
     print(f"wrote {out}")
     return status
+
+
+def _enable_osl(scene) -> None:
+    """The scene the command line saves renders what it imported as OSL: Cycles, on the CPU (Script nodes run
+    there and on OptiX only), with Open Shading Language on. The scene is the command's own empty one, so
+    nothing of the user's is changed; the import operator leaves the user's render settings alone instead."""
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.shading_system = True
+    print(f"scene '{scene.name}': Cycles on the CPU with Open Shading Language on, for the nodes imported as OSL")
 
 
 def _documents(args: argparse.Namespace) -> list[Path] | None:

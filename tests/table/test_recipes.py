@@ -1,4 +1,5 @@
-"""Recipes in the mapping table that need no Blender to check: what is unsupported, and what says why it is lossy.
+"""Recipes in the mapping table that need no Blender to check: what says why it is lossy. (Matrices, unsupported
+until matrix.py, are checked by tests/table/test_matrix_plan.py.)
 
 Pure Python (moved from tests/bpy/test_map_math.py, which still renders the recipes it builds).
 """
@@ -10,18 +11,6 @@ def _library():
     from mtlx_bridge.mtlx_core.library import load_library
 
     return load_library()
-
-
-def test_matrix_nodedefs_are_unsupported():
-    from mtlx_bridge.addon.table.recipe import recipe_for, table
-
-    lib = _library()
-    matrix = [nd for c, e in table().items() if e.family == "math" for nd in lib.nodedefs_for(c)
-              if any(p.type.startswith("matrix") for p in (*nd.inputs(), *nd.outputs()))]
-    assert len(matrix) > 40
-    for nd in matrix:
-        if lib.implementation_graph(nd) is None:
-            assert recipe_for(nd) is None, nd.name
 
 
 def test_lossy_and_approximate_recipes_say_why():

@@ -2,7 +2,7 @@
 
 import importlib
 
-FAMILIES = ("math", "math_more", "color", "color_more", "geometry", "texture", "hextile", "noise", "shading")
+FAMILIES = ("math", "math_more", "color", "color_more", "geometry", "texture", "hextile", "noise", "shading", "matrix")
 
 
 def load_all() -> None:

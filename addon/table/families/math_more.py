@@ -8,9 +8,9 @@ of Math nodes exactly.
 
 Left to the standard library's nodegraphs (exact once their nodes map): ``switch``, ``safepower``,
 ``trianglewave``, ``place2d``, ``UsdTransform2d``, ``reflect`` and ``refract`` (Blender's Vector Math versions
-normalise the normal; MaterialX's don't). Unsupported: everything on matrices (``creatematrix``,
-``determinant``, ``invertmatrix``, ``transformmatrix``, ``transpose`` and the matrix variants of the arithmetic
-nodes), since shader trees have no matrix sockets.
+normalise the normal; MaterialX's don't). Matrices (``creatematrix``, ``determinant``, ``invertmatrix``,
+``transformmatrix``, ``transpose`` and the matrix variants of the arithmetic nodes) are matrix.py's, on rows of
+sockets.
 """
 
 from __future__ import annotations
@@ -181,10 +181,6 @@ def _expand(nd: NodeDef) -> Recipe | None:
     return None  # the standard library's nodegraph implements it exactly with mapped nodes
 
 
-def _unsupported(nd: NodeDef) -> Recipe | None:
-    return None  # matrices: shader trees have no matrix sockets
-
-
 ENTRIES = (
     Entry("ifgreater", _conditional("ifgreater"), doc="Greater Than selects in1 or in2 through a Mix"),
     Entry("ifgreatereq", _conditional("ifgreatereq"), doc="Less Than selects in2 or in1 through a Mix"),
@@ -203,8 +199,6 @@ ENTRIES = (
     Entry("transformnormal", _transform("NORMAL"), doc="Vector Transform (normal)"),
     *(Entry(c, _expand, doc="expanded from its stdlib nodegraph")
       for c in ("switch", "safepower", "trianglewave", "place2d", "UsdTransform2d", "reflect", "refract")),
-    *(Entry(c, _unsupported, doc="unsupported: no matrix sockets in shader trees")
-      for c in ("creatematrix", "determinant", "invertmatrix", "transformmatrix", "transpose")),
 )
 
 
