@@ -18,16 +18,15 @@ there is no object to bake over.
 from __future__ import annotations
 
 import copy
-import json
 import os
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 from ..table.reverse import expansion
-from .natives import _is_native
+from .natives import is_native
 from .records import GNode, GSocket, GTree, Trees
-from .unmap import GROUP_IN, GROUP_OUT, mtlx_name
+from .unmap import GROUP_IN, GROUP_OUT
 
 MATERIAL_OUT = "ShaderNodeOutputMaterial"
 BAKEABLE = frozenset({"VALUE", "RGBA", "VECTOR"})  # socket kinds an image holds (a shader is not a value)
@@ -68,7 +67,7 @@ class Baked:
 def is_lost(node: GNode, tree: GTree, library, surface: str) -> bool:
     """A native node the natives pass can't write: no expansion (the same test natives.expand_natives makes; the
     tree types a shader node's closure)."""
-    return _is_native(node) and expansion(node, library, surface, tree) is None
+    return is_native(node) and expansion(node, library, surface, tree) is None
 
 
 def find_targets(trees: Trees, material: str, lost: Callable[[GNode, GTree], bool], nested: Callable[[GNode], bool]
@@ -137,18 +136,19 @@ def samples_for(trees: Trees, target: Target, wanted: int) -> int:
 
 def uses_script(trees: Trees, root: str) -> bool:
     """Whether a Script node is in the tree or a group it uses (then Cycles must bake with OSL)."""
-    work, seen = [root], set()
+    return any(n.bl_idname == "ShaderNodeScript" for t in _walk(trees, [root]) for n in t.nodes)
+
+
+def _walk(trees: Trees, roots: Iterable[str], into: Callable[[GNode], bool] = lambda n: True) -> Iterator[GTree]:
+    """The trees ``roots`` name and those their group nodes use (each once), entering group nodes ``into`` says."""
+    work, seen = list(roots), set()
     while work:
         key = work.pop()
         if key in seen or key not in trees:
             continue
         seen.add(key)
-        for n in trees[key].nodes:
-            if n.bl_idname == "ShaderNodeScript":
-                return True
-            if n.group:
-                work.append(n.group)
-    return False
+        yield trees[key]
+        work += [n.group for n in trees[key].nodes if n.group and into(n)]
 
 
 def output_name(trees: Trees, target: Target) -> str:
@@ -162,17 +162,8 @@ def standalone_lines(trees: Trees, groups: Iterable[str], lost: Callable[[GNode,
     they stay lost there, as there is no object to bake over."""
     lines = []
     for root in groups:
-        found, work, seen = [], [root], set()
-        while work:
-            key = work.pop()
-            if key in seen or key not in trees:
-                continue
-            seen.add(key)
-            for n in trees[key].nodes:
-                if nested(n):
-                    work.append(n.group)
-                elif lost(n, trees[key]):
-                    found.append(f"'{trees[key].name}/{n.name}'")
+        found = [f"'{t.name}/{n.name}'" for t in _walk(trees, [root], nested) for n in t.nodes
+                 if not nested(n) and lost(n, t)]
         if found:
             lines.append(f"node group '{root}' exported on its own keeps {', '.join(found)} lost: a bake needs a "
                          "material on an object (the uses in exported materials are baked)")
@@ -207,7 +198,9 @@ def bake_file(document: str, target: Target, socket_name: str, taken: set[str]) 
 def substitute(trees: Trees, baked: list[Baked], roots: Iterable[str]) -> tuple[dict[tuple, list[str]], list[str]]:
     """Put an Image Texture for each baked output where its node was, in a copy of every group on the way down
     per use; drop what fed only the baked nodes and the trees no root reaches any more. Returns, per baked node
-    (material, frames, node), the names of the nodes dropped with it, and a line per group exported once per use."""
+    (material, frames, node), the names of the nodes dropped with it, and a line per group exported once per use.
+    A baked use's top-level group node keeps its name here; the passes then give it one no other material's node
+    has (scope.separate_top_level)."""
     memo: dict[Frames, str] = {}
     per_node: dict[tuple, list[Baked]] = {}
     for b in baked:
@@ -217,14 +210,11 @@ def substitute(trees: Trees, baked: list[Baked], roots: Iterable[str]) -> tuple[
     for (material, frames, name), items in per_node.items():
         key = _use_tree(trees, f"material:{material}", frames, memo) if frames else items[0].target.tree
         dropped[(material, frames, name)] = _replace(trees[key], name, items)
-    renamed = _separate_top_level(trees, {(f"material:{m}", f[0][1]) for m, f, _n in per_node if f})
     copies: dict[str, int] = {}
     for key in memo.values():
         copies[trees[key].name] = copies.get(trees[key].name, 0) + 1
     lines = [f"group '{g}' holds a baked node and is used {n} times: each use is exported as its own nodegraph "
              "with its own bake" for g, n in copies.items() if n > 1]
-    lines += [f"{where}: renamed '{new}' so that its bake doesn't take another material's nodegraph name"
-              for where, new in renamed]
     _keep_reachable(trees, roots)
     return dropped, lines
 
@@ -308,47 +298,8 @@ def _live(tree: GTree) -> set[str]:
     return seen
 
 
-def _separate_top_level(trees: Trees, uses: set[tuple[str, str]]) -> list[tuple[str, str]]:
-    """Give a baked use's top-level group node a name no group node of another material has: material trees share
-    the document scope, where a second nodegraph of the same name would be dropped for the first."""
-    names: dict[str, set[str]] = {}
-    for key, tree in trees.items():
-        if tree.kind == "material":
-            for n in tree.nodes:
-                if n.bl_idname == "ShaderNodeGroup":
-                    names.setdefault(mtlx_name(n), set()).add(key)
-    taken = {mtlx_name(n) for t in trees.values() if t.kind == "material" for n in t.nodes}
-    renamed = []
-    for key, group_node in sorted(uses):
-        node = trees[key].node(group_node)
-        old = mtlx_name(node)
-        if names.get(old, set()) <= {key}:
-            continue
-        new = _fresh(f"{old}_{mtlx_name(GNode(trees[key].name, ''))}", taken)
-        _rename(trees[key], node, new)
-        renamed.append((f"{trees[key].name}/{group_node}", new))
-    return renamed
-
-
-def _rename(tree: GTree, node: GNode, new: str) -> None:
-    old = node.name
-    node.name = new
-    if node.custom.get("mtlx_attrs"):  # an imported node keeps the name it was read with: change that too
-        attrs = [[k, new if k == "name" else v] for k, v in json.loads(node.custom["mtlx_attrs"])]
-        node.custom["mtlx_attrs"] = json.dumps(attrs)
-    for n in tree.nodes:
-        for s in n.inputs:
-            s.links = [(new, ident) if src == old else (src, ident) for src, ident in s.links]
-
-
 def _keep_reachable(trees: Trees, roots: Iterable[str]) -> None:
     """Drop trees nothing exported reaches (a group every use of which now has its own copy)."""
-    keep: set[str] = set()
-    work = [r for r in roots if r in trees]
-    while work:
-        key = work.pop()
-        if key not in keep:
-            keep.add(key)
-            work += [n.group for n in trees[key].nodes if n.group in trees]
-    for key in [k for k in trees if k not in keep]:
+    live = {id(t) for t in _walk(trees, roots)}
+    for key in [k for k, t in trees.items() if id(t) not in live]:
         del trees[key]

@@ -30,7 +30,6 @@ import bpy
 
 from ..context import ExportContext
 from ..table.colorspaces import NON_COLOR
-from ..table.reverse import selecting_props
 from .bake import (
     Baked,
     Target,
@@ -44,9 +43,7 @@ from .bake import (
     substitute,
     uses_script,
 )
-from .gather import gather
-from .natives import expand_natives
-from .passes import Unmapped, reverser
+from .passes import Unmapped, unmap_trees
 from .unmap import Unmapper
 
 BAKE_UV = "mtlx_bake_uv"
@@ -61,27 +58,27 @@ def bake_passes(ctx: ExportContext, materials: Sequence, node_groups: Sequence) 
     """passes.unmap_trees with the bake between gather and the natives pass: each material's lost outputs
     baked and replaced by Image Textures (bake.substitute); what can't be baked stays lost, with the reason."""
     library, options, report = ctx.library, ctx.options, ctx.report
-    trees = gather(tuple(materials), tuple(node_groups), selecting_props(library))
-    nested = Unmapper(trees, library).is_nested_graph
 
     def lost(node, tree) -> bool:
         return is_lost(node, tree, library, options.surface)
 
-    baked: list[Baked] = []
-    how: dict[str, str] = {}  # material -> how its bakes were made, for the warnings
-    taken: set[str] = set()  # image file names given out
-    for mat in materials:
-        if f"material:{mat.name}" in trees:
-            targets, unbakeable = find_targets(trees, mat.name, lost, nested)
-            report.warnings.extend(unbakeable)
-            if targets:
-                baked += _bake_material_targets(ctx, trees, mat, targets, taken, how)
-    report.warnings.extend(standalone_lines(trees, [g.name for g in node_groups], lost, nested))
-    dropped, notes = substitute(trees, baked, [*(f"material:{m.name}" for m in materials),
-                                               *(g.name for g in node_groups)])
-    report.warnings += baked_lines(baked, dropped, how) + notes
-    natives = expand_natives(trees, library, options.surface)
-    return Unmapped(trees, Unmapper(trees, library, reverse=reverser(ctx)), natives)
+    def prepare(trees) -> None:
+        nested = Unmapper(trees, library).is_nested_graph
+        baked: list[Baked] = []
+        how: dict[str, str] = {}  # material -> how its bakes were made, for the warnings
+        taken: set[str] = set()  # image file names given out
+        for mat in materials:
+            if f"material:{mat.name}" in trees:
+                targets, unbakeable = find_targets(trees, mat.name, lost, nested)
+                report.warnings.extend(unbakeable)
+                if targets:
+                    baked += _bake_material_targets(ctx, trees, mat, targets, taken, how)
+        report.warnings.extend(standalone_lines(trees, [g.name for g in node_groups], lost, nested))
+        dropped, notes = substitute(trees, baked, [*(f"material:{m.name}" for m in materials),
+                                                   *(g.name for g in node_groups)])
+        report.warnings.extend(baked_lines(baked, dropped, how) + notes)
+
+    return unmap_trees(ctx, materials, node_groups, prepare)
 
 
 def _bake_material_targets(ctx: ExportContext, trees, mat, targets: list[Target], taken: set[str],

@@ -156,6 +156,7 @@ def gather(materials=(), groups=(), props: Collection[str] | None = None) -> Tre
     with ``material:``, group datablock names as they are. ``props``: the RNA properties to record (the
     passes give ``selecting_props`` of their library; by default the default library's)."""
     props = sorted(default_props() if props is None else props)
+    _colour_conversion()
     out: Trees = {}
     work: list = []
     has: dict[str, list[str]] = {}
@@ -174,3 +175,14 @@ def gather(materials=(), groups=(), props: Collection[str] | None = None) -> Tre
         out[group.name] = gt
         work.extend(children)
     return out
+
+
+def _colour_conversion() -> None:
+    """Give the table this Blender's XYZ -> scene linear conversion (the Wavelength node's colours go through it,
+    and Blender 4.5's differs from 5.x's by up to 5e-4 per entry): the scene linear colour of each XYZ axis."""
+    import mathutils
+
+    from ..table import reverse_textures3
+
+    reverse_textures3.set_xyz_to_scene_linear([tuple(mathutils.Color(v).from_xyz_d65_to_scene_linear())
+                                               for v in ((1, 0, 0), (0, 1, 0), (0, 0, 1))])

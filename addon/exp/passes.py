@@ -1,4 +1,5 @@
-"""The passes every way out of Blender runs: gather -> expand_natives -> Unmapper with the reverse table.
+"""The passes every way out of Blender runs: gather -> (a ``prepare`` hook: the bake) -> scope.separate_top_level
+-> expand_natives -> Unmapper with the reverse table.
 
 Export (pipeline.py) and publish (publish.py) both start here, so a native node comes out as the same MaterialX
 nodes whichever writes it. The table's reverse entries (table/reverse.py) are the only path from a Blender node
@@ -18,6 +19,7 @@ from ..table.reverse import Memo, reverse_node, selecting_props
 from .gather import gather
 from .natives import NativeExport, expand_natives
 from .records import GNode, Record, Trees
+from .scope import separate_top_level
 from .unmap import Unmapper
 
 REVERSE_MEMO = "reverse_node"  # ExportContext.cache key of reverse_node's memo
@@ -47,11 +49,20 @@ def reverser(ctx: ExportContext) -> Callable[[GNode], Record | None]:
     return reverse
 
 
-def unmap_trees(ctx: ExportContext, materials: Iterable = (), node_groups: Iterable = ()) -> Unmapped:
+def unmap_trees(ctx: ExportContext, materials: Iterable = (), node_groups: Iterable = (),
+                prepare: Callable[[Trees], None] | None = None) -> Unmapped:
     """Gather materials and node groups (and every group they use), expand their native nodes, and make the
-    unmapper that writes them. Loads ``ctx.library`` from the options' search paths when it isn't set."""
+    unmapper that writes them. ``prepare`` edits the gathered trees before the natives pass (the bake fallback
+    puts its images there: bake_cycles.py). Loads ``ctx.library`` from the options' search paths when it isn't
+    set."""
     if ctx.library is None:
         ctx.library = load_library(ctx.options.search_paths)
-    trees = gather(tuple(materials), tuple(node_groups), selecting_props(ctx.library))
+    materials, node_groups = tuple(materials), tuple(node_groups)
+    trees = gather(materials, node_groups, selecting_props(ctx.library))
+    if prepare is not None:
+        prepare(trees)
+    renamed = separate_top_level(trees)
     natives = expand_natives(trees, ctx.library, ctx.options.surface)  # native nodes -> the MaterialX nodes they are
+    natives.warnings[:0] = [f"{where}: renamed '{new}' so that it doesn't take another material's nodegraph name"
+                            for where, new in renamed]
     return Unmapped(trees, Unmapper(trees, ctx.library, reverse=reverser(ctx)), natives)

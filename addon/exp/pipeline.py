@@ -21,7 +21,7 @@ from ...mtlx_core.model import Document, Element, Node, NodeGraph, Output
 from ...mtlx_core.read import read_string
 from ...mtlx_core.write import write_file
 from ..context import SOURCE_KEY, ExportContext, ExportOptions, ExportReport
-from .natives import finish_filenames
+from .filenames import finish_filenames
 from .passes import unmap_trees
 from .rebase import rebase_filenames
 from .records import GTree

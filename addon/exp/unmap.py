@@ -26,7 +26,7 @@ from typing import TypeVar
 
 from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import Library
-from ...mtlx_core.model import Comment, Element, make_element
+from ...mtlx_core.model import Comment, Element, NodeDef, make_element
 from ...mtlx_core.read import read_string
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, format_value, parse_value, values_equal
 from ..context import VIA_OUTPUTS
@@ -40,8 +40,10 @@ from ..table.types import (
     from_socket_value,
     interface_type,
     is_companion,
+    is_matrix,
     is_property_only,
 )
+from . import unmap_matrix
 from .records import GInterfaceSocket, GNode, GSocket, GTree, Record, SocketValue, Trees
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
@@ -72,18 +74,47 @@ class _Ports:
     types: dict[str, str]  # port name -> mtlx type
 
 
+_PARSED: dict[str, list] = {}  # JSON text -> its list: a record's text is read once per port and link
+_PARSED_MAX = 20000
+
+
 def _json(raw: str | None, default: _T) -> list | _T:
-    """A JSON list the importer stored (mtlx_attrs, mtlx_children, mtlx_unlinked), or ``default``."""
-    return json.loads(raw) if raw else default
+    """A JSON list the importer stored (mtlx_attrs, mtlx_children, mtlx_unlinked), or ``default``. The list is
+    shared between callers, who only read it."""
+    if not raw:
+        return default
+    parsed = _PARSED.get(raw)
+    if parsed is None:
+        if len(_PARSED) >= _PARSED_MAX:
+            _PARSED.clear()
+        parsed = _PARSED[raw] = json.loads(raw)
+    return parsed
+
+
+_PORTS: dict[int, tuple[NodeDef, tuple[dict[str, str], dict[str, str]]]] = {}
+
+
+def ports_of(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
+    """recipe.port_types, kept per nodedef (the library is kept per process: every node of every export asks for
+    its nodedef's ports). Read only."""
+    hit = _PORTS.get(id(nd))
+    if hit is None or hit[0] is not nd:
+        hit = _PORTS[id(nd)] = (nd, port_types(nd))  # holding the nodedef keeps its id from being reused
+    return hit[1]
 
 
 def mtlx_name(node: GNode) -> str:
     """The MaterialX name of a node: what it was read as (Blender may have cut or suffixed it), else its Blender
     name made valid (MaterialX names hold letters, digits and underscores: "Vector Math.001" -> Vector_Math_001)."""
-    stored = dict(_json(node.custom.get("mtlx_attrs"), [])).get("name")
+    stored = dict(_json(node.custom.get("mtlx_attrs"), [])).get("name") if node.custom else None
     if stored and node.name.startswith(stored[:63]):
         return stored
-    name = _INVALID_NAME_RE.sub("_", node.name)
+    return valid_name(node.name)
+
+
+def valid_name(text: str) -> str:
+    """Text made a MaterialX name: letters, digits and underscores, not starting with a digit."""
+    name = _INVALID_NAME_RE.sub("_", text)
     return name if name and not name[0].isdigit() else f"_{name}"
 
 
@@ -95,6 +126,7 @@ class Unmapper:
         self.library = library
         self.reverse = reverse
         self.report = UnmapReport()
+        self._ports_memo: dict[int, tuple[GNode, Record, _Ports]] = {}
 
     # -- kinds of node ----------------------------------------------------------------------------------------
     def is_nested_graph(self, node: GNode) -> bool:
@@ -157,9 +189,10 @@ class Unmapper:
         """Children in the order they were read; what Blender added since comes after, inputs and outputs from
         the interface, nodes in tree order."""
         by_name = {mtlx_name(n): n for n in nodes}
-        # A companion socket (the 4th channel, imp/channels.py) is part of its port, never a port of its own.
-        iface_in = [s.name for s in tree.inputs() if not is_companion(s.name)]
-        iface_out = [s.name for s in tree.outputs() if not is_companion(s.name)]
+        # A companion socket (the 4th channel, imp/channels.py) or a matrix row (imp/matrices.py) is part of its
+        # port, never a port of its own.
+        iface_in = [s.name for s in tree.inputs() if not unmap_matrix.is_part(s.name)]
+        iface_out = [s.name for s in tree.outputs() if not unmap_matrix.is_part(s.name)]
         out: list[LayoutItem] = []
         seen_nodes: set[str] = set()
         seen_ports: set[tuple[str, str]] = set()
@@ -199,6 +232,9 @@ class Unmapper:
                 value = _with_fourth(value, held.value if held is not None else fourth.default)
             if link is not None and outer is not None:
                 _replace_connection(attrs, self.connection(outer, link, attrs["type"]))
+            elif is_matrix(attrs["type"]):  # its value from its rows (unmap_matrix.py)
+                _drop_links(attrs)
+                unmap_matrix.interface_value(attrs, tree, instance)
             else:
                 _drop_links(attrs)
                 # An input read without a value has its type's zero in Blender: leave it unset again.
@@ -268,6 +304,9 @@ class Unmapper:
             return bool(self.connection(tree, gs.links[0], mtype))
         nd = self.library.nodedefs.get(record.get("mtlx_nodedef", ""))
         default = self.library.nodedef_input(nd, name) if nd is not None else None
+        if is_matrix(mtype):  # its rows against the nodedef's default (unmap_matrix.py)
+            return unmap_matrix.edited(node, self._ports(node, record).inputs, name, mtype,
+                                       default.get("value") if default is not None else None)
         if default is None or default.get("value") is None or gs.value is None or mtype in CLOSURE_TYPES:
             return False
         probe: dict[str, str] = {"value": default.get("value")}
@@ -275,10 +314,20 @@ class Unmapper:
         return probe["value"] != default.get("value")
 
     def _ports(self, node: GNode, record: Record) -> _Ports:
+        """How the node's sockets carry its element's ports (asked again for every link from the node: kept per
+        node and record)."""
+        hit = self._ports_memo.get(id(node))
+        if hit is not None and hit[0] is node and hit[1] is record:
+            return hit[2]
+        ports = self._find_ports(node, record)
+        self._ports_memo[id(node)] = (node, record, ports)  # holding both keeps their ids from being reused
+        return ports
+
+    def _find_ports(self, node: GNode, record: Record) -> _Ports:
         nd = self.library.nodedefs.get(record.get("mtlx_nodedef", ""))
         types: dict[str, str] = {}
         if nd is not None:
-            ins, outs = port_types(nd)  # inherit= chains included; an input wins over a same-named output
+            ins, outs = ports_of(nd)  # inherit= chains included; an input wins over a same-named output
             types = {**outs, **ins}
         for kind, payload in _json(record.get("mtlx_children"), []):
             if kind in ("input", "output"):
@@ -297,6 +346,9 @@ class Unmapper:
 
     def _input_attrs(self, tree: GTree, node: GNode, ports: _Ports, d: dict[str, str]) -> dict[str, str]:
         name, mtype = d.get("name", ""), d.get("type", "")
+        if is_matrix(mtype):  # carried as rows (unmap_matrix.py)
+            return unmap_matrix.input_attrs(node, ports.inputs, d, lambda link: self.connection(tree, link, mtype),
+                                            _replace_connection, self.kept(tree, mtlx_name(node), name))
         if is_property_only(mtype) or name not in ports.inputs:
             return d  # strings, filenames and unmapped inputs: what was read is what Blender holds
         gs = node.input(ports.inputs[name])

@@ -114,7 +114,8 @@ def table_expansion(node: GNode, library: Library) -> Expansion | None:
 
 def _math(node: GNode, library: Library) -> Expansion | None:
     """Comparisons give 0/1 floats (the table's boolean ifgreater would not connect to a float); ROUND is
-    floor(x + 0.5) in Blender, not MaterialX's round; a logarithm to another base than e is ln(x) / ln(base)."""
+    floor(x + 0.5) in Blender, not MaterialX's round; Multiply Add a multiply and an add; a logarithm to another
+    base than e is ln(x) / ln(base)."""
     op = node.props.get("operation")
     if op in ("GREATER_THAN", "LESS_THAN"):
         a, b = (sock("Value"), sock("Value_001")) if op == "GREATER_THAN" else (sock("Value_001"), sock("Value"))
@@ -122,6 +123,11 @@ def _math(node: GNode, library: Library) -> Expansion | None:
     elif op == "ROUND":
         parts = [Part("half", "ND_add_float", {"in1": sock("Value"), "in2": val(0.5)}),
                  Part("", "ND_floor_float", {"in": part("half")})]
+    elif op == "MULTIPLY_ADD":  # a * b + c as Blender computes it: the table's plus, bg + mix * fg, is written
+        # mix * (bg + fg) + (1 - mix) * bg, whose two products cancel in float for a large multiplier (measured
+        # 0.03 of Blackbody fed by t * 24000 - 6150 through MaterialX's OSL)
+        parts = [Part("mul", "ND_multiply_float", {"in1": sock("Value"), "in2": sock("Value_001")}),
+                 Part("", "ND_add_float", {"in1": part("mul"), "in2": sock("Value_002")})]
     elif op in MATH_OPS:
         return math_node(node)
     elif op == "LOGARITHM" and (linked(node, "Value_001") or not _same(node.input("Value_001").value, math.e)):

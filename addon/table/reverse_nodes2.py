@@ -19,6 +19,8 @@ MaterialX has no node for is lost (``LOST_OUTPUTS``; exp/natives.py names it in 
   the normal on back faces), except tangent space at Strength other than 1: within TANGENT_STRENGTH_BOUND
   (measured 6.6e-3 at 0.6 through export and re-import; not yet traced to the export or the import).
 - Vector Displacement, tangent space: displacement(Vector - Midlevel, Scale). Object and world space: lost.
+- Voronoi Texture: ``lost_reason`` gives reverse_textures2.voronoi_lost's reason (metric, feature, dimensions,
+  Detail), LOST_OUTPUTS its Position / W / Radius outputs.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from __future__ import annotations
 from ..exp.records import GNode
 from .reverse_graph import Graph
 from .reverse_nodes import Expansion, Feed, Part, _one, linked, part, sock, val, value_of
+from .reverse_textures2 import VORONOI_LOST_OUTPUTS, voronoi_lost
 
 TANGENT_STRENGTH_BOUND = 1e-2
 PROPS_READ = frozenset({"attribute_type", "attribute_name", "from_instancer", "object", "space", "uv_map",
@@ -51,6 +54,7 @@ LOST_OUTPUTS: dict[str, dict[str, str]] = {
         "Object Index": "object indices have no MaterialX node", "Material Index": "material indices have no "
                                                                                    "MaterialX node",
         "Random": "the per-object random number has no MaterialX node"},
+    "ShaderNodeTexVoronoi": VORONOI_LOST_OUTPUTS,
 }
 
 
@@ -58,6 +62,8 @@ def lost_reason(node: GNode) -> str | None:
     """Why a node whose mapping returned None has no MaterialX form, where that depends on its settings or on
     which outputs are used (None: the caller's generic reason)."""
     idname = node.bl_idname
+    if idname == "ShaderNodeTexVoronoi":
+        return voronoi_lost(node)
     lost = LOST_OUTPUTS.get(idname)
     if lost is not None:
         used = [o.identifier for o in node.outputs if o.from_kind and o.identifier in lost]

@@ -29,7 +29,7 @@ import struct
 
 from ...mtlx_core.noise import hash_int
 from ..exp.records import GNode
-from . import reverse_nodes2, reverse_textures2
+from . import reverse_nodes2, reverse_textures2, reverse_textures3
 from .reverse_graph import Graph
 from .reverse_nodes import Expansion, Feed, linked, sock, val, value_of
 
@@ -388,5 +388,6 @@ SPECIAL = {
     "ShaderNodeTexWave": wave, "ShaderNodeTexMagic": magic,
     "ShaderNodeFresnel": fresnel, "ShaderNodeLayerWeight": layer_weight,
     **reverse_textures2.SPECIAL,  # Brick, Voronoi
+    **reverse_textures3.SPECIAL,  # Blackbody, Wavelength, White Noise
     **reverse_nodes2.SPECIAL,  # the geometry rows: graphs of stdlib nodes too, found through this table
 }

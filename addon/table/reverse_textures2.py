@@ -1,5 +1,5 @@
-"""Brick and Voronoi Textures as graphs of stdlib MaterialX nodes, and why White Noise has none (reverse_textures.py
-joins SPECIAL, PROPS_READ and LOST here to its own):
+"""Brick and Voronoi Textures as graphs of stdlib MaterialX nodes (reverse_textures.py joins SPECIAL and PROPS_READ
+here to its own; exp/natives.py reads LOST):
 
 - Brick Texture (Vector linked, as the other textures): Cycles' svm_brick step for step: the row
   floor(y / Row Height), the squash and offset of every n-th row (offset and squash frequency), the brick
@@ -9,14 +9,17 @@ joins SPECIAL, PROPS_READ and LOST here to its own):
   standard library lacks: exact where Bias >= 1 or <= -1 (the tint saturates) or Color 1 = Color 2; otherwise
   the tint is MaterialX's cellnoise of (brick, row), uniform on [0, 1) as Blender's is, so the brick colour
   differs from Blender's by up to |Color 2 - Color 1| (the stated bound, per node) and the mortar is exact.
-- Voronoi Texture, F1 and F2 with the Euclidean metric, 2D and 3D, Detail 0 (Vector linked): MaterialX's
-  worleynoise with jitter = Randomness. Both place one random point per unit cell, uniformly at Randomness 1,
-  but hash the cell differently (Blender the float bits of the cell's corner, MaterialX its integer
-  coordinates), so the pattern is the same kind, not the same cells: pointwise the distance differs by up to
-  VORONOI_BOUND (measured). Color: worleynoise's per-cell value (style 1), as random as Blender's and as
-  different. Other features, metrics and dimensions, and Position / W / Radius: lost.
-- White Noise: lost. Blender hashes the float bits of the point; MaterialX has no bit operations, and its
-  cellnoise is constant over unit cells.
+- Voronoi Texture, 2D and 3D, Detail 0 (Vector linked): MaterialX's worleynoise with jitter = Randomness. Both
+  place one random point per unit cell, uniformly at Randomness 1, but hash the cell differently (Blender the
+  float bits of the cell's corner, MaterialX its integer coordinates), so the pattern is the same kind, not the
+  same cells: pointwise the distance differs by up to VORONOI_BOUND (measured). F1 and F2 (Euclidean) are
+  worleynoise's own; Smooth F1 is written as F1 and Distance to Edge as (F2 - F1) / 2 (the distance to the two
+  nearest points' bisector on the line between them, a lower bound elsewhere), within the same bound. Color:
+  worleynoise's per-cell value (style 1), as random as Blender's and as different. Lost, with the reason
+  ``voronoi_lost`` gives (reverse_nodes2.lost_reason asks it): N-Sphere Radius and the Position output (no cell
+  positions), the Manhattan, Chebyshev and Minkowski metrics (worleynoise is Euclidean only), 1D and 4D, Detail
+  above 0 (one octave), Vector unlinked.
+- White Noise: reverse_textures3.py.
 """
 
 from __future__ import annotations
@@ -25,13 +28,12 @@ from ..exp.records import GNode
 from .reverse_graph import Graph
 from .reverse_nodes import Expansion, Feed, linked, sock, triple, val, value_of
 
-VORONOI_BOUND = 1.0  # |Blender - MaterialX| of the F1/F2 distance, pointwise: measured max 0.75 (F1, 3D)
+VORONOI_BOUND = 1.0  # |Blender - MaterialX| of the distance, pointwise: measured max 0.75 (F1, 3D)
 PROPS_READ = frozenset({"offset", "offset_frequency", "squash", "squash_frequency", "feature", "distance",
                         "voronoi_dimensions"})
-LOST = {
-    "ShaderNodeTexWhiteNoise": "Blender hashes the float bits of the point, which needs bit operations MaterialX's "
-                               "standard library lacks (its cellnoise is constant over unit cells)",
-}
+# Native node types with no MaterialX form whatever their settings, and why (none left: White Noise has its
+# approximation in reverse_textures3.py; reasons that depend on settings come from reverse_nodes2.lost_reason).
+LOST: dict[str, str] = {}
 
 
 def _point(g: Graph, node: GNode) -> Feed:
@@ -107,12 +109,43 @@ def _bricks(g: Graph, node: GNode, row: Feed, column: Feed) -> Feed:
     return g.add("ND_mix_color3", fg=c2, bg=c1, mix=tint)
 
 
+# Voronoi features worleynoise gives (F1 and F2 directly; Smooth F1 as F1; Distance to Edge as (F2 - F1) / 2,
+# the distance to the bisector of the two nearest points where the point lies on the line between them, a lower
+# bound elsewhere), and why the others can't be said (voronoi_lost).
+_FEATURES = ("F1", "F2", "SMOOTH_F1", "DISTANCE_TO_EDGE")
+_NO_POINTS = "MaterialX's worleynoise gives distances and a per-cell value, not the positions of the cells' points"
+_FEATURE_LOST = {"N_SPHERE_RADIUS": f"the N-Sphere Radius needs the distance between two cells' points: {_NO_POINTS}"}
+VORONOI_LOST_OUTPUTS = {"Position": _NO_POINTS, "W": "MaterialX's worleynoise is 2D or 3D only (no 1D or 4D W)",
+                        "Radius": _FEATURE_LOST["N_SPHERE_RADIUS"]}
+
+
+def voronoi_lost(node: GNode) -> str | None:
+    """Why a Voronoi Texture has no MaterialX form with these settings (None: it has one, or not one of these)."""
+    dims = node.props.get("voronoi_dimensions", "3D")
+    feature = node.props.get("feature", "F1")
+    metric = node.props.get("distance", "EUCLIDEAN")
+    if dims not in ("2D", "3D"):
+        return f"{dims} Voronoi: MaterialX's worleynoise is 2D or 3D only"
+    if feature in _FEATURE_LOST:
+        return _FEATURE_LOST[feature]
+    if metric != "EUCLIDEAN" and feature != "DISTANCE_TO_EDGE":
+        return (f"the {metric.title()} metric: MaterialX's worleynoise measures Euclidean distances only (no "
+                "metric input)")
+    if linked(node, "Detail") or float(value_of(node, "Detail", 0.0)) != 0.0:
+        return "Detail above 0 (Blender's fractal Voronoi): MaterialX's worleynoise has a single octave"
+    if not linked(node, "Vector"):
+        return "the Vector input is unlinked: Blender reads Generated coordinates, which MaterialX has no node for"
+    used = [o.identifier for o in node.outputs if o.from_kind]
+    lost = [o for o in used if o in VORONOI_LOST_OUTPUTS]
+    if lost and len(lost) == len(used):
+        return "; ".join(f"'{o}': {VORONOI_LOST_OUTPUTS[o]}" for o in lost)
+    return None
+
+
 def voronoi(node: GNode) -> Expansion | None:
     dims = node.props.get("voronoi_dimensions", "3D")
     feature = node.props.get("feature", "F1")
-    if (dims not in ("2D", "3D") or feature not in ("F1", "F2") or node.props.get("distance", "EUCLIDEAN") !=
-            "EUCLIDEAN" or not linked(node, "Vector") or linked(node, "Detail")
-            or float(value_of(node, "Detail", 0.0)) != 0.0):
+    if feature not in _FEATURES or voronoi_lost(node) is not None:
         return None
     g = Graph(node)
     p = _point(g, node)
@@ -129,14 +162,21 @@ def voronoi(node: GNode) -> Expansion | None:
             continue
         if ident == "Distance":
             both = g.add(f"{nd}_vector2", **{point: p, "jitter": jitter, "style": val(0)})
-            outputs[ident] = g.add("ND_extract_vector2", **{"in": both, "index": val(0 if feature == "F1" else 1)})
-        else:
+            first = g.add("ND_extract_vector2", **{"in": both, "index": val(0 if feature != "F2" else 1)})
+            if feature == "DISTANCE_TO_EDGE":
+                second = g.add("ND_extract_vector2", **{"in": both, "index": val(1)})
+                first = g.add("ND_multiply_float", in1=g.add("ND_subtract_float", in1=second, in2=first),
+                              in2=val(0.5))
+            outputs[ident] = first
+        elif feature != "DISTANCE_TO_EDGE":  # Blender's Distance to Edge has no colour
             cells = g.add(f"{nd}_vector3", **{point: p, "jitter": jitter, "style": val(1)})
             outputs[ident] = g.add("ND_convert_vector3_color3", **{"in": cells})
     if not outputs:
         return None
-    g.warnings.append(f"Voronoi Texture: MaterialX's worleynoise, the same kind of pattern from other random cells "
-                      f"(pointwise within {VORONOI_BOUND:g} of Blender's distance; colours as different)")
+    what = {"SMOOTH_F1": "Smooth F1 as F1 (no smoothing), ", "DISTANCE_TO_EDGE":
+            "Distance to Edge as (F2 - F1) / 2, "}.get(feature, "")
+    g.warnings.append(f"Voronoi Texture: MaterialX's worleynoise, {what}the same kind of pattern from other random "
+                      f"cells (pointwise within {VORONOI_BOUND:g} of Blender's distance; colours as different)")
     return g.expansion(outputs)
 
 

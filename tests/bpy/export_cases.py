@@ -193,3 +193,117 @@ def build_math(t, uv, sep, out):
         t.links.new(m.outputs[0], shown.inputs[0])
         shown.inputs[1].default_value, shown.inputs[2].default_value = (0.1, 0.1, 0.1), (0.5, 0.5, 0.5)
         out[f"vector_math_{op.lower()}"] = shown.outputs[0]
+
+
+# -- building, exposing and round-tripping the cases (the export tests and bench/export_fidelity.py) -------------
+def expose(group, outputs) -> list[str]:
+    """Give the group a colour output per (name -> socket) of ``outputs``, linked to it; returns the names."""
+    gout = next((n for n in group.nodes if n.bl_idname == "NodeGroupOutput"), None) or group.nodes.new(
+        "NodeGroupOutput")
+    for name, socket in outputs.items():
+        group.interface.new_socket(name, in_out="OUTPUT", socket_type="NodeSocketColor")
+        group.links.new(socket, gout.inputs[name])
+    return list(outputs)
+
+
+def case_group(name: str = "blender_nodes", make=build):
+    """A node group whose colour outputs are the cases ``make(group, uv)`` returns; (group, output names)."""
+    import bpy
+
+    group = bpy.data.node_groups.new(name, "ShaderNodeTree")
+    coords = group.nodes.new("ShaderNodeTexCoord")
+    return group, expose(group, make(group, coords.outputs["UV"]))
+
+
+def _tiles(count: int) -> int:
+    k = 1
+    while k * k < count:
+        k += 1
+    return k
+
+
+def mosaic_material(group, names: list[str]):
+    """An Emission material showing output ``names[i]`` of the group in tile i of a k x k grid over the plane
+    the recipe camera sees (UV 0.25-0.75): the tile index from the UV picks the output through Mix nodes whose
+    factor is exactly 0 or 1, so every pixel carries its output's value unchanged."""
+    from mtlx_bridge.addon.tools.render import emission_material
+
+    mat, emission = emission_material(f"mosaic {group.name}")
+    t = mat.node_tree
+    k = _tiles(len(names))
+    node = t.nodes.new("ShaderNodeGroup")
+    node.node_tree = group
+    sep = t.nodes.new("ShaderNodeSeparateXYZ")
+    t.links.new(t.nodes.new("ShaderNodeTexCoord").outputs["UV"], sep.inputs[0])
+    cell = []
+    for axis in (0, 1):
+        scaled = new(t, "ShaderNodeMath", operation="MULTIPLY_ADD")
+        t.links.new(sep.outputs[axis], scaled.inputs[0])
+        scaled.inputs[1].default_value, scaled.inputs[2].default_value = 2.0 * k, -0.5 * k
+        floor = new(t, "ShaderNodeMath", operation="FLOOR")
+        t.links.new(scaled.outputs[0], floor.inputs[0])
+        cell.append(floor.outputs[0])
+    index = new(t, "ShaderNodeMath", operation="MULTIPLY_ADD")
+    t.links.new(cell[1], index.inputs[0])
+    index.inputs[1].default_value = float(k)
+    t.links.new(cell[0], index.inputs[2])
+    shown = None
+    for i, name in enumerate(names):
+        if shown is None:
+            shown = node.outputs[name]
+            continue
+        pick = new(t, "ShaderNodeMath", operation="COMPARE")
+        t.links.new(index.outputs[0], pick.inputs[0])
+        pick.inputs[1].default_value, pick.inputs[2].default_value = float(i), 0.5
+        mix = new(t, "ShaderNodeMix", data_type="RGBA", blend_type="MIX")
+        t.links.new(pick.outputs[0], mix.inputs["Factor"])
+        t.links.new(shown, mix.inputs[6])
+        t.links.new(node.outputs[name], mix.inputs[7])
+        shown = mix.outputs[2]
+    t.links.new(shown, emission.inputs["Color"])
+    return mat
+
+
+def render_mosaic(group, names: list[str], tile: int = SIZE) -> dict[str, list[tuple[float, ...]]]:
+    """One Cycles render of the mosaic (tile x tile pixels per output): output name -> its tile's RGB pixels."""
+    from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
+
+    k = _tiles(len(names))
+    result = render(setup_recipe_scene(mosaic_material(group, names), size=k * tile))
+    return {name: [result.pixel((i % k) * tile + x, (i // k) * tile + y)[:3] for y in range(tile)
+                   for x in range(tile)] for i, name in enumerate(names)}
+
+
+def mosaic_uvs(names: list[str], tile: int = SIZE) -> dict[str, list[tuple[float, float]]]:
+    """The plane's UV at each pixel of render_mosaic's tiles, in the same order."""
+    from mtlx_bridge.addon.tools.render import RenderResult
+
+    k = _tiles(len(names))
+    plane = RenderResult("", k * tile, k * tile, [])
+    return {name: [plane.uv_of_pixel((i % k) * tile + x, (i // k) * tile + y) for y in range(tile)
+                   for x in range(tile)] for i, name in enumerate(names)}
+
+
+def worst(a: dict, b: dict) -> dict[str, float]:
+    """Per output, the largest channel difference between two mosaics."""
+    return {name: max(abs(p - q) for pa, pb in zip(a[name], b[name], strict=True)
+                      for p, q in zip(pa, pb, strict=True)) for name in a}
+
+
+def round_trip(group, names: list[str], path, tile: int = SIZE):
+    """Blender -> MaterialX -> Blender: the group's mosaic rendered, the group exported to ``path``, Blender
+    reset, the document imported again and its group's mosaic rendered. Returns (output -> worst difference,
+    the export's report)."""
+    from mtlx_bridge.addon.context import ExportOptions
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+
+    from tests.bpy.harness import reset_blender
+
+    before = render_mosaic(group, names, tile)
+    name = group.name
+    report = export_materialx(path, (), [group], ExportOptions())
+    reset_blender()
+    again, result = import_materialx(str(path))
+    assert result is not None, again.errors
+    return worst(before, render_mosaic(result.groups[name], names, tile)), report

@@ -192,7 +192,8 @@ def test_bake_puts_image_nodes_where_the_script_was(baked):
     proc, out, _ = baked
     doc = _read(out)
     for material in ("M1", "M2"):
-        graph = doc.child(f"OuterUse_{material}")  # each use its own top-level nodegraph
+        # each use its own top-level nodegraph: the second material's is renamed (scope.separate_top_level)
+        graph = doc.child("OuterUse" if material == "M1" else f"OuterUse_{material}")
         inner = graph.child("InnerUse")
         images = {e.name: e for e in _nodes(inner, "image")}
         assert set(images) == {"Script_Col", "Script_Val", "Script_Dir"}

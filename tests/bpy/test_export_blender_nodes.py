@@ -3,10 +3,10 @@
 Gradient, Checker, Noise (with distortion: approximate, APPROXIMATE), Wave, Magic, Color Ramp in every
 interpolation, RGB / Vector / Float Curves, the Math and Vector Math operations of reverse_math.py, Brick and
 Voronoi (reverse_textures2.py; the Brick tint and Voronoi within their stated bounds, APPROXIMATE)), each
-feeding a group output from the plane's UV. Cycles renders each output of the original on the exact-colour plane;
-the exported document, evaluated by the core at each pixel's UV, gives the same colour within 1e-4 at every
-pixel. Fresnel and Layer Weight (view-dependent, which the core doesn't evaluate) come back through our import
-and render within 1e-4.
+feeding a group output from the plane's UV. Cycles renders the outputs of the original on the exact-colour plane
+(one mosaic, a tile per output); the exported document, evaluated by the core at each pixel's UV, gives the same
+colour within 1e-4 at every pixel. Fresnel and Layer Weight (view-dependent, which the core doesn't evaluate)
+come back through our import and render within 1e-4 (export_cases.round_trip).
 
 Color Ramp and the curves export the table Cycles bakes from them, which gather records (``GNode.lut``).
 """
@@ -15,43 +15,45 @@ from __future__ import annotations
 
 import pytest
 
-from tests.bpy.export_cases import APPROXIMATE, EXACT, SIZE, build, new
+from tests.bpy.export_cases import (
+    APPROXIMATE,
+    EXACT,
+    case_group,
+    expose,
+    mosaic_uvs,
+    new,
+    render_mosaic,
+    round_trip,
+)
 from tests.bpy.harness import reset_blender
 
 pytestmark = pytest.mark.bpy
+
+
 def test_blender_nodes_export_exactly(tmp_path):
-    import bpy
     from mtlx_bridge.addon.context import ExportOptions
     from mtlx_bridge.addon.exp.pipeline import export_materialx
-    from mtlx_bridge.addon.tools.preview import render_group_output
     from mtlx_bridge.mtlx_core.evaluate import Evaluator
     from mtlx_bridge.mtlx_core.library import load_library
     from mtlx_bridge.mtlx_core.read import read_file
     from mtlx_bridge.mtlx_core.validate import validate_document
 
     reset_blender()
-    group = bpy.data.node_groups.new("blender_nodes", "ShaderNodeTree")
-    coords = group.nodes.new("ShaderNodeTexCoord")
-    gout = group.nodes.new("NodeGroupOutput")
-    outputs = build(group, coords.outputs["UV"])
-    for name, socket in outputs.items():
-        group.interface.new_socket(name, in_out="OUTPUT", socket_type="NodeSocketColor")
-        group.links.new(socket, gout.inputs[name])
+    group, outputs = case_group()
     path = tmp_path / "nodes.mtlx"
     report = export_materialx(path, (), [group], ExportOptions())
     assert report.unsupported == [], report.as_dict()
     doc = read_file(path)
     assert [str(i) for i in validate_document(doc, load_library()) if i.severity.value == "error"] == []
     ev = Evaluator(doc, load_library())
+    rendered, uvs = render_mosaic(group, outputs), mosaic_uvs(outputs)
     worst: dict[str, float] = {}
     for name in outputs:
-        result = render_group_output(group, name, size=SIZE)
         diff = 0.0
-        for y in range(SIZE):
-            for x in range(SIZE):
-                got = ev.evaluate_path(f"blender_nodes/{name}", at=result.uv_of_pixel(x, y)).value
-                got = tuple(got)[:3] if isinstance(got, (tuple, list)) else (got,) * 3
-                diff = max(diff, *(abs(a - b) for a, b in zip(got, result.pixel(x, y)[:3], strict=True)))
+        for uv, pixel in zip(uvs[name], rendered[name], strict=True):
+            got = ev.evaluate_path(f"blender_nodes/{name}", at=uv).value
+            got = tuple(got)[:3] if isinstance(got, (tuple, list)) else (got,) * 3
+            diff = max(diff, *(abs(a - b) for a, b in zip(got, pixel, strict=True)))
         worst[name] = diff
     print({k: f"{v:.2e}" for k, v in worst.items()})
     assert {k: v for k, v in worst.items() if v > APPROXIMATE.get(k, EXACT)} == {}
@@ -62,16 +64,11 @@ def test_fresnel_and_layer_weight_round_trip(tmp_path):
     the core can't evaluate the view direction, so the exported document comes back through our import and
     Cycles renders both; every pixel within 1e-4."""
     import bpy
-    from mtlx_bridge.addon.context import ExportOptions
-    from mtlx_bridge.addon.exp.pipeline import export_materialx
-    from mtlx_bridge.addon.imp.pipeline import import_materialx
-    from mtlx_bridge.addon.tools.preview import render_group_output
 
     reset_blender()
     group = bpy.data.node_groups.new("facing", "ShaderNodeTree")
     t = group
     coords = t.nodes.new("ShaderNodeTexCoord")
-    gout = t.nodes.new("NodeGroupOutput")
     tilt = new(t, "ShaderNodeVectorMath", operation="MULTIPLY_ADD")
     tilt.inputs[1].default_value, tilt.inputs[2].default_value = (1.6, 1.6, 0.0), (-0.8, -0.8, 0.5)
     t.links.new(coords.outputs["UV"], tilt.inputs[0])
@@ -94,20 +91,8 @@ def test_fresnel_and_layer_weight_round_trip(tmp_path):
         tag = "linked" if linked else f"{blend:g}"
         outputs[f"layer_fresnel_{tag}"] = lw.outputs["Fresnel"]
         outputs[f"layer_facing_{tag}"] = lw.outputs["Facing"]
-    for name, socket in outputs.items():
-        group.interface.new_socket(name, in_out="OUTPUT", socket_type="NodeSocketColor")
-        group.links.new(socket, gout.inputs[name])
-    before = {name: render_group_output(group, name, size=SIZE).pixels for name in outputs}
-    path = tmp_path / "facing.mtlx"
-    report = export_materialx(path, (), [group], ExportOptions())
+    worst, report = round_trip(group, expose(group, outputs), tmp_path / "facing.mtlx")
     assert report.unsupported == [], report.as_dict()
-    reset_blender()
-    again, result = import_materialx(str(path))
-    assert result is not None, again.errors
-    worst = {}
-    for name, pixels in before.items():
-        after = render_group_output(result.groups["facing"], name, size=SIZE).pixels
-        worst[name] = max(abs(a - b) for a, b in zip(pixels, after, strict=True))
     print({k: f"{v:.2e}" for k, v in worst.items()})
     assert {k: v for k, v in worst.items() if v > EXACT} == {}
 
@@ -126,16 +111,11 @@ def test_geometry_rows_round_trip(tmp_path):
     imported again, and rendered by Cycles within 1e-4 of the original at every pixel (the core doesn't evaluate
     normals or the view)."""
     import bpy
-    from mtlx_bridge.addon.context import ExportOptions
-    from mtlx_bridge.addon.exp.pipeline import export_materialx
-    from mtlx_bridge.addon.imp.pipeline import import_materialx
-    from mtlx_bridge.addon.tools.preview import render_group_output
 
     reset_blender()
     group = bpy.data.node_groups.new("geometry_rows", "ShaderNodeTree")
     t = group
     coords = t.nodes.new("ShaderNodeTexCoord")
-    gout = t.nodes.new("NodeGroupOutput")
     tilt = new(t, "ShaderNodeVectorMath", operation="MULTIPLY_ADD")  # a normal-map colour around (0.5, 0.5, 1)
     tilt.inputs[1].default_value, tilt.inputs[2].default_value = (0.6, -0.4, 0.0), (0.2, 0.7, 0.9)
     t.links.new(coords.outputs["UV"], tilt.inputs[0])
@@ -151,20 +131,8 @@ def test_geometry_rows_round_trip(tmp_path):
     outputs["true_normal"] = _show(t, geo.outputs["True Normal"])
     info = t.nodes.new("ShaderNodeObjectInfo")
     outputs["location"] = _show(t, info.outputs["Location"])
-    for name, socket in outputs.items():
-        group.interface.new_socket(name, in_out="OUTPUT", socket_type="NodeSocketColor")
-        group.links.new(socket, gout.inputs[name])
-    before = {name: render_group_output(group, name, size=SIZE).pixels for name in outputs}
-    path = tmp_path / "geometry.mtlx"
-    report = export_materialx(path, (), [group], ExportOptions())
+    worst, report = round_trip(group, expose(group, outputs), tmp_path / "geometry.mtlx")
     assert report.unsupported == [], report.as_dict()
-    reset_blender()
-    again, result = import_materialx(str(path))
-    assert result is not None, again.errors
-    worst = {}
-    for name, pixels in before.items():
-        after = render_group_output(result.groups["geometry_rows"], name, size=SIZE).pixels
-        worst[name] = max(abs(a - b) for a, b in zip(pixels, after, strict=True))
     print({k: f"{v:.2e}" for k, v in worst.items()})
     # tangent space at Strength 0.6: measured 6.6e-3 (reverse_nodes2.TANGENT_STRENGTH_BOUND)
     bounds = {"normal_map_tangent_0.6": 1e-2}

@@ -10,6 +10,7 @@ lit sphere within PRINCIPLED_TOLERANCE (relative above 1).
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -318,6 +319,9 @@ def test_native_materials_round_trip(tmp_path, surface):
     before_graphs = {n: _graph_pixels(g) for n, g in (("top", groups["top"]), ("mid2", groups["mid"]))}
     before_plane = {n: _pixels_plane(mats[n]) for n in ("Textured", "Glow")}
     before_sphere = _pixels_sphere(mats["Painted"])
+    natives = {re.sub(r"[^A-Za-z0-9_]", "_", n.name) for t in [*(m.node_tree for m in mats.values()),
+                                                                *groups.values()]
+               for n in t.nodes if n.bl_idname != "ShaderNodeGroup"}
     out = tmp_path / "export" / f"native_{surface}.mtlx"
     out.parent.mkdir()
     report = export(out, list(mats.values()), surface=surface)
@@ -344,8 +348,12 @@ def test_native_materials_round_trip(tmp_path, surface):
     reset_blender()
     again, result = import_materialx(str(out))
     assert result is not None, again.errors
+    expanded = []  # native nodes of several MaterialX nodes come back as groups named after them
     for name, mat_nesting in before_nesting.items():
-        assert nesting(result.materials[f"material:{name}"].node_tree) == mat_nesting, name
+        after = nesting(result.materials[f"material:{name}"].node_tree)
+        expanded += [p for p in after if p.rsplit("/", 1)[-1] in natives]
+        assert [p for p in after if p.rsplit("/", 1)[-1] not in natives] == mat_nesting, name
+    assert "/top/inverse" in expanded, expanded
     for name, pixels in before_graphs.items():
         after = _graph_pixels(result.groups[name])
         for output, values in pixels.items():
@@ -522,13 +530,17 @@ def test_normal_map_bump_and_displacement(tmp_path):
     assert doc.child("solo").input("geometry_normal").get("nodename") == "bump"
     node = doc.child("bump")
     assert node.tag == "bump" and node.input("scale").get("value") == "0.8"
-    assert node.input("height").get("nodename") == "normals_alpha"
-    assert doc.child("normals_alpha").tag == "extract" and doc.child("normals_rgba").type == "color4"
+    # The Image Texture with both outputs linked is three MaterialX nodes: a child graph named after it.
+    assert (node.input("height").get("nodegraph"), node.input("height").get("output")) == ("normals", "Alpha")
+    graph = doc.child("normals")
+    assert graph.tag == "nodegraph" and [o.name for o in graph.outputs()] == ["Color", "Alpha"]
+    assert graph.child("alpha").tag == "extract" and graph.child("rgba").type == "color4"
     nm = doc.child("nmap")
     assert nm.tag == "normalmap"
     convert = doc.child(nm.input("in").get("nodename"))
-    assert convert.tag == "convert" and convert.input("in").get("nodename") == "normals"
-    assert doc.child("normals").input("file").get("colorspace") is None
+    assert convert.tag == "convert"
+    assert (convert.input("in").get("nodegraph"), convert.input("in").get("output")) == ("normals", "Color")
+    assert graph.child("image").input("file").get("colorspace") is None
     assert doc.child("Solo").input("displacementshader").get("nodename") == "disp"
     height = doc.child(doc.child("disp").input("displacement").get("nodename"))
     assert height.tag == "subtract" and height.input("in2").get("value") == "0.5"

@@ -36,10 +36,17 @@ def _out(node, ident):
 
 def _graph_nodes(graph) -> list[tuple]:
     """The nodes inside a nodegraph as (category, attributes, inputs with theirs), in document order."""
-    from mtlx_bridge.mtlx_core.model import Input, Node, Output
+    from mtlx_bridge.mtlx_core.model import Input, Node, NodeGraph, Output
 
-    return [(el.tag, tuple(el.attrs.items()), tuple((c.tag, tuple(c.attrs.items())) for c in el.children))
-            for el in graph.children if isinstance(el, Node) and not isinstance(el, (Input, Output))]
+    out = []
+    for el in graph.children:
+        if isinstance(el, NodeGraph):  # a native node of several MaterialX nodes: a child graph named after it
+            out += [(el.tag, tuple(el.attrs.items()), tuple((c.tag, tuple(c.attrs.items())) for c in el.children
+                                                            if isinstance(c, (Input, Output))))]
+            out += _graph_nodes(el)
+        elif isinstance(el, Node) and not isinstance(el, (Input, Output)):
+            out.append((el.tag, tuple(el.attrs.items()), tuple((c.tag, tuple(c.attrs.items())) for c in el.children)))
+    return out
 
 
 def build_expanding_group():
@@ -80,7 +87,8 @@ def test_publish_and_export_give_the_same_materialx_for_the_same_native_node(tmp
     published = _graph_nodes(published_doc.child("NG_blend"))
     assert published == exported
     categories = [n[0] for n in exported]
-    # Each native node is several MaterialX nodes: none of them is left out of either.
+    # Each native node is several MaterialX nodes, nested in a graph named after it: none is left out of either.
+    assert [n[1][0][1] for n in exported if n[0] == "nodegraph"] == ["remap", "tint"], exported
     for expected in ("smoothstep", "remap", "multiply", "mix", "clamp", "convert", "dotproduct", "subtract"):
         assert expected in categories, (expected, categories)
     assert [o.name for o in published_doc.child("ND_blend").outputs()] == ["color", "value"]
