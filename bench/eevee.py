@@ -57,6 +57,14 @@ SUBSET = ("ND_add_float", "ND_multiply_color3", "ND_mix_color3", "ND_clamp_vecto
           "ND_ifgreater_float", "ND_contrast_color3", "ND_noise3d_float", "ND_place2d_vector2",
           "ND_checkerboard_color3")
 SAMPLES = ROOT / "samples"
+# What one mosaic's shader may hold. Mesa's software GLSL compile grows much faster than the shader: three mosaics
+# of 64 simple graphs compiled in about 10 s each, but one holding the 22 fractal2d/3d nodedefs (about 60 Noise
+# Texture nodes) didn't finish in 105 minutes, while a mosaic of 4 of them took 8 s. So a mosaic closes at 64
+# graphs or at this cost: one per node, PROCEDURAL_COST per procedural texture node, groups counted inside.
+MOSAIC_BUDGET = 1500
+PROCEDURAL_COST = 100
+_PROCEDURAL = frozenset({"ShaderNodeTexNoise", "ShaderNodeTexVoronoi", "ShaderNodeTexWhiteNoise",
+                         "ShaderNodeTexWave", "ShaderNodeTexMagic", "ShaderNodeTexGabor"})
 
 
 @dataclass
@@ -267,10 +275,8 @@ def expected(case: Case, inst: Instrument, pixels: list[tuple[int, int]]) -> np.
 def measure(cases: list[Case], inst: Instrument, tiles: int, work: Path, timing: dict) -> list[np.ndarray]:
     """Render the cases mosaic by mosaic in both engines and fill each case's result; the sheet rows."""
     mosaic = Mosaic(inst, tiles)
-    per_material = tiles * tiles
     sheet: list[np.ndarray] = []
-    for start in range(0, len(cases), per_material):
-        chunk = cases[start:start + per_material]
+    for start, chunk in mosaics(cases, tiles * tiles):
         mat = mosaic.material(chunk)
         t0 = time.perf_counter()
         cycles = inst.render(mat)[..., :3]
@@ -298,6 +304,36 @@ def measure(cases: list[Case], inst: Instrument, tiles: int, work: Path, timing:
         sheet.append(np.concatenate([display(eevee), display(cycles), diff], axis=1)[::-1])
         bpy_remove(mat)
     return sheet
+
+
+def shader_cost(tree, memo: dict[str, int] | None = None) -> int:
+    """What a node tree adds to a mosaic's shader (see MOSAIC_BUDGET); each group's tree counted per use."""
+    memo = {} if memo is None else memo
+    if tree.name not in memo:
+        memo[tree.name] = sum(shader_cost(n.node_tree, memo) if n.bl_idname == "ShaderNodeGroup" and n.node_tree
+                              else PROCEDURAL_COST if n.bl_idname in _PROCEDURAL else 1 for n in tree.nodes)
+    return memo[tree.name]
+
+
+def mosaics(cases: list[Case], most: int) -> list[tuple[int, list[Case]]]:
+    """The cases in mosaics of at most ``most`` graphs and MOSAIC_BUDGET cost each (a costlier graph alone);
+    (index of the first case, cases) per mosaic."""
+    out: list[tuple[int, list[Case]]] = []
+    memo: dict[str, int] = {}
+    chunk: list[Case] = []
+    first = spent = 0
+    for i, case in enumerate(cases):
+        cost = shader_cost(case.group, memo)
+        if chunk and (len(chunk) == most or spent + cost > MOSAIC_BUDGET):
+            out.append((first, chunk))
+            chunk, spent = [], 0
+        if not chunk:
+            first = i
+        chunk.append(case)
+        spent += cost
+    if chunk:
+        out.append((first, chunk))
+    return out
 
 
 def bpy_remove(material) -> None:

@@ -264,24 +264,38 @@ def mosaic_material(group, names: list[str]):
     return mat
 
 
+# Outputs per mosaic render. The re-imported 70-case group in one mosaic is more than Cycles' SVM stack holds on
+# Blender 5.0 and 4.5 ("out of SVM stack space, shader too big": every output renders 0); 5.3 renders it.
+MOSAIC_OUTPUTS = 16
+
+
 def render_mosaic(group, names: list[str], tile: int = SIZE) -> dict[str, list[tuple[float, ...]]]:
-    """One Cycles render of the mosaic (tile x tile pixels per output): output name -> its tile's RGB pixels."""
+    """Cycles renders of the mosaic, MOSAIC_OUTPUTS outputs at a time (tile x tile pixels per output): output
+    name -> its tile's RGB pixels."""
     from mtlx_bridge.addon.tools.render import render, setup_recipe_scene
 
-    k = _tiles(len(names))
-    result = render(setup_recipe_scene(mosaic_material(group, names), size=k * tile))
-    return {name: [result.pixel((i % k) * tile + x, (i // k) * tile + y)[:3] for y in range(tile)
-                   for x in range(tile)] for i, name in enumerate(names)}
+    out: dict[str, list[tuple[float, ...]]] = {}
+    for start in range(0, len(names), MOSAIC_OUTPUTS):
+        batch = names[start:start + MOSAIC_OUTPUTS]
+        k = _tiles(len(batch))
+        result = render(setup_recipe_scene(mosaic_material(group, batch), size=k * tile))
+        out.update({name: [result.pixel((i % k) * tile + x, (i // k) * tile + y)[:3] for y in range(tile)
+                           for x in range(tile)] for i, name in enumerate(batch)})
+    return out
 
 
 def mosaic_uvs(names: list[str], tile: int = SIZE) -> dict[str, list[tuple[float, float]]]:
     """The plane's UV at each pixel of render_mosaic's tiles, in the same order."""
     from mtlx_bridge.addon.tools.render import RenderResult
 
-    k = _tiles(len(names))
-    plane = RenderResult("", k * tile, k * tile, [])
-    return {name: [plane.uv_of_pixel((i % k) * tile + x, (i // k) * tile + y) for y in range(tile)
-                   for x in range(tile)] for i, name in enumerate(names)}
+    out: dict[str, list[tuple[float, float]]] = {}
+    for start in range(0, len(names), MOSAIC_OUTPUTS):
+        batch = names[start:start + MOSAIC_OUTPUTS]
+        k = _tiles(len(batch))
+        plane = RenderResult("", k * tile, k * tile, [])
+        out.update({name: [plane.uv_of_pixel((i % k) * tile + x, (i // k) * tile + y) for y in range(tile)
+                           for x in range(tile)] for i, name in enumerate(batch)})
+    return out
 
 
 def worst(a: dict, b: dict) -> dict[str, float]:
