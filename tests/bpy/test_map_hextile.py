@@ -1,13 +1,14 @@
 """hextiledimage (table/families/hextile.py) against MaterialX's own OSL, rendered in Cycles.
 
-Cycles' OSL texture() ignores the lookup's options (measured: ``"swrap", "periodic"`` reads black at u = 1.2,
-and ``"interp", "closest"`` still blends neighbouring texels): it filters linearly and clips. MaterialX's hex
-tiles read far outside [0, 1], so the reference as generated can't answer. The test gives the reference the
-periodic wrap itself: its lookups read a 3 x 3 tiling of the image at (1 + fract(uv)) / 3, so the texel
-neighbours at the seam are the periodic ones and the linear filter sees what Blender's Repeat extension sees.
-What is left to compare is everything the recipe computes: the skew, the hexagon vertices and their hashes,
-rotation, scale and offset per tile, the luminance weights, the falloff gain, the blend, and for color4 the
-alpha's own weights.
+MaterialX's hex tiles read far outside [0, 1], and Cycles' OSL texture() can't be trusted there as generated:
+in 5.3 it ignores the lookup's options (measured: ``"swrap", "periodic"`` reads black at u = 1.2, and
+``"interp", "closest"`` still blends neighbouring texels: it filters linearly and clips); in 5.0 and 4.5 it
+honours them but filters with OpenImageIO's default (smart bicubic), 0.04 off Blender's Linear at texel scale.
+So the test gives the reference the periodic wrap itself: its lookups read a 3 x 3 tiling of the image at
+(1 + fract(uv)) / 3, so the texel neighbours at the seam are the periodic ones; on 5.3 its linear filter then
+sees what Blender's Repeat extension sees, and on 5.0 and 4.5 both sides look up Closest. What is left to
+compare is everything the recipe computes: the skew, the hexagon vertices and their hashes, rotation, scale and
+offset per tile, the luminance weights, the falloff gain, the blend, and for color4 the alpha's own weights.
 This file is also the measuring process's script: ``python tests/bpy/test_map_hextile.py OUT.json TEXTURE``.
 """
 
@@ -92,9 +93,8 @@ def _measure(colours: Path, alphas: Path) -> dict:
     # Where Cycles' OSL puts t = 0 at the image's top (4.5, 5.0), the bench asks MaterialX's generator to flip
     # the texcoord, which for hex tiling flips the whole tile pattern (the hash reads the flipped coordinate),
     # not just the lookup. The recipe follows MaterialX on a host with t = 0 at the bottom; so the reference is
-    # generated without the flip and only its lookups are flipped. (Measured: 0.73 with the generator's flip,
-    # still 0.29 with this on 5.0.1, against 2.7e-6 on 5.3.1; the cause is not found yet, so the comparison is
-    # only asserted on 5.3: see test_hextiledimage_agrees_with_materialx_osl.)
+    # generated without the flip and only its lookups are flipped (0.73 off with the generator's flip). The
+    # hosts that flip are the ones whose OSL lookups honour "interp" (see above): there both sides are Closest.
     flip = compat.osl_texture_origin_at_top()
     context = runner.ref._context
 
@@ -104,10 +104,10 @@ def _measure(colours: Path, alphas: Path) -> dict:
         return ctx
 
     runner.ref._context = unflipped
-    wrapped = _WRAPPED.format(t="1.0 - " if flip else "")
+    wrapped = _WRAPPED.format(t="1.0 - " if flip else "") + (' "interp", "closest",' if flip else "")
     if "ND_hextiledimage_color4" not in runner.lib.nodedefs:
         return {"skip": f"the core's library ({bench.core_library_root()}) has no hextiledimage"}
-    out: dict = {"origin_at_top": flip}
+    out: dict = {}
     for case, out_type, texture in (("color3", "color3", colours), ("color4", "color4", colours),
                                     ("alpha", "color4", alphas), ("normal", "vector3", colours)):
         path = runner.tmp / f"hextile_{case}.mtlx"
@@ -118,6 +118,8 @@ def _measure(colours: Path, alphas: Path) -> dict:
         textures = [n for n in recipe.nodes if n.bl_idname == "ShaderNodeTexImage"]
         entry: dict = {"unsupported": report.unsupported, "textures": [
             (n.image.name if n.image else None, n.extension) for n in textures]}
+        for n in textures if flip else ():
+            n.interpolation = "Closest"
         got = runner.inst.render(runner.inst.native_material(group, "out"))[..., :3]
         ref_doc = runner.ref.load(to_string(flatten_document(read_file(path), runner.lib,
                                                              expand_definitions=False)), path.parent)
@@ -171,9 +173,6 @@ def test_hextiledimage_imports_natively_with_the_file_in_every_lookup(measured):
 
 
 def test_hextiledimage_agrees_with_materialx_osl(measured):
-    if measured["origin_at_top"]:
-        pytest.skip("Cycles' OSL here reads images with t = 0 at the top, and the flipped reference differs from "
-                    "the recipe by 0.29 for a reason not yet found (2.7e-6 where t = 0 is at the bottom, 5.3)")
     for case in ("color3", "color4", "normal"):
         entry = measured[case]
         assert entry["spread"] > 0.05, entry
