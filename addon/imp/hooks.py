@@ -158,17 +158,16 @@ def _image(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext, exact:
         _variant(node, key, lambda tree: image_exact.configure(tree, image, extension, filtertype, constant, decode))
         return
 
-    def configure(tree) -> None:
-        for tex in tree.nodes:  # one ("tex") for an image; hextiledimage reads the image thrice
-            if tex.bl_idname == "ShaderNodeTexImage":
-                tex.image = image
-                tex.extension = extension
-                tex.interpolation = interpolation
+    def configure(textures) -> None:
+        for tex in textures:
+            tex.image, tex.extension, tex.interpolation = image, extension, interpolation
 
     if node.bl_idname == "ShaderNodeTexImage":
-        node.image, node.extension, node.interpolation = image, extension, interpolation
+        configure([node])
         return
-    _variant(node, f"{image.name}|{extension}|{interpolation}", configure)
+    # One texture node ("tex") for an image; hextiledimage reads the image thrice.
+    _variant(node, f"{image.name}|{extension}|{interpolation}",
+             lambda tree: configure([n for n in tree.nodes if n.bl_idname == "ShaderNodeTexImage"]))
 
 
 def _image_exact(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
