@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fidelity_lib import CHANNELS, ROOT, Instrument, captured_fd, display, draw_text, write_png
+from fidelity_lib import CHANNELS, ROOT, Instrument, captured_fd, display, draw_text, load_bridge, write_png
 
 from fidelity import document_targets, nodedef_document, value_nodedefs
 
@@ -74,6 +74,7 @@ class Case:
     output: str
     type: str
     evaluate: object  # (u, v) -> tuple of floats, or raises MtlxError
+    kind: str = "nodedefs"  # or "samples", "samples_exact": the report section
     eval_error: str = ""
     result: dict = field(default_factory=dict)
 
@@ -274,36 +275,39 @@ def expected(case: Case, inst: Instrument, pixels: list[tuple[int, int]]) -> np.
 
 def measure(cases: list[Case], inst: Instrument, tiles: int, work: Path, timing: dict) -> list[np.ndarray]:
     """Render the cases mosaic by mosaic in both engines and fill each case's result; the sheet rows."""
+    return [measure_mosaic(chunk, start, inst, tiles, work, timing) for start, chunk in mosaics(cases, tiles * tiles)]
+
+
+def measure_mosaic(chunk: list[Case], start: int, inst: Instrument, tiles: int, work: Path,
+                   timing: dict) -> np.ndarray:
+    """One mosaic of ``chunk`` rendered in both engines; fills each case's result and returns its sheet row."""
     mosaic = Mosaic(inst, tiles)
-    sheet: list[np.ndarray] = []
-    for start, chunk in mosaics(cases, tiles * tiles):
-        mat = mosaic.material(chunk)
-        t0 = time.perf_counter()
-        cycles = inst.render(mat)[..., :3]
-        t1 = time.perf_counter()
-        eevee = eevee_signed(inst, mat, work / f"eevee_{start}.exr")[..., :3]
-        t2 = time.perf_counter()
-        timing["cycles_seconds"] += t1 - t0
-        timing["eevee_seconds"] += t2 - t1
-        timing["materials"] += 1
-        for i, case in enumerate(chunk):
-            pixels = [(x, y) for y in range(inst.size) for x in range(inst.size) if mosaic.tile_of_pixel(x, y) == i]
-            ev = np.array([eevee[y, x] for x, y in pixels])
-            cy = np.array([cycles[y, x] for x, y in pixels])
-            want = expected(case, inst, pixels)
-            case.result = {
-                "type": case.type,
-                "eevee_vs_cycles": relative_error(ev, cy),
-                "eevee_vs_eval": relative_error(ev, want) if want is not None else None,
-                "cycles_vs_eval": relative_error(cy, want) if want is not None else None,
-            }
-            if case.eval_error:
-                case.result["note"] = "core can't evaluate: " + case.eval_error[:200]
-            case.result["agrees"] = case.result["eevee_vs_cycles"] <= TOLERANCE
-        diff = np.clip(np.abs(eevee - cycles) * 100.0, 0.0, 1.0)
-        sheet.append(np.concatenate([display(eevee), display(cycles), diff], axis=1)[::-1])
-        bpy_remove(mat)
-    return sheet
+    mat = mosaic.material(chunk)
+    t0 = time.perf_counter()
+    cycles = inst.render(mat)[..., :3]
+    t1 = time.perf_counter()
+    eevee = eevee_signed(inst, mat, work / f"eevee_{start}.exr")[..., :3]
+    t2 = time.perf_counter()
+    timing["cycles_seconds"] += t1 - t0
+    timing["eevee_seconds"] += t2 - t1
+    timing["materials"] += 1
+    for i, case in enumerate(chunk):
+        pixels = [(x, y) for y in range(inst.size) for x in range(inst.size) if mosaic.tile_of_pixel(x, y) == i]
+        ev = np.array([eevee[y, x] for x, y in pixels])
+        cy = np.array([cycles[y, x] for x, y in pixels])
+        want = expected(case, inst, pixels)
+        case.result = {
+            "type": case.type,
+            "eevee_vs_cycles": relative_error(ev, cy),
+            "eevee_vs_eval": relative_error(ev, want) if want is not None else None,
+            "cycles_vs_eval": relative_error(cy, want) if want is not None else None,
+        }
+        if case.eval_error:
+            case.result["note"] = "core can't evaluate: " + case.eval_error[:200]
+        case.result["agrees"] = case.result["eevee_vs_cycles"] <= TOLERANCE
+    diff = np.clip(np.abs(eevee - cycles) * 100.0, 0.0, 1.0)
+    bpy_remove(mat)
+    return np.concatenate([display(eevee), display(cycles), diff], axis=1)[::-1]
 
 
 def shader_cost(tree, memo: dict[str, int] | None = None) -> int:
@@ -355,29 +359,72 @@ def contact_sheet(rows: list[np.ndarray], path: Path) -> None:
     write_png(path, np.concatenate([labels, canvas], axis=0))
 
 
-def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str]) -> dict:
+KINDS = ("samples", "samples_exact", "nodedefs")
+
+
+def collect(lib, wanted: list[tuple[str, str]] | None, only: list[str], subset: bool,
+            work: Path) -> tuple[dict[str, list[Case]], dict]:
+    """The cases of each report section, imported into this Blender session, and the nodedefs not compared.
+    With ``wanted`` ((kind, key) pairs, a worker's share), only the sections and nodedefs it names."""
+    kinds = {kind for kind, _ in wanted} if wanted is not None else set(KINDS)
+    if wanted is not None:
+        only = sorted({key.split(":")[0] for kind, key in wanted if kind == "nodedefs"})
+    found: dict[str, list[Case]] = {kind: [] for kind in KINDS}
+    if "samples" in kinds:
+        found["samples"] = sample_cases(lib)
+    if "samples_exact" in kinds:
+        found["samples_exact"] = sample_cases(lib, "exact")
+    skipped: dict = {}
+    if "nodedefs" in kinds and (only or wanted is None):
+        found["nodedefs"], skipped = nodedef_cases(lib, only, subset, work)
+    for kind, cases in found.items():
+        for case in cases:
+            case.kind = kind
+    return found, skipped
+
+
+def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str], isolate: float = 0.0) -> dict:
+    """Measure and write DIR/report.json; with ``isolate`` seconds, each mosaic renders in its own process
+    under that limit (bench/eevee_isolate.py) and the report is rewritten after every mosaic."""
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="mtlx_eevee_"))
-    inst = Instrument(size=tiles * tile_px, scratch=work / "exr")
+    load_bridge()
     from mtlx_bridge.mtlx_core.library import load_library
 
-    lib = load_library()
-    samples = sample_cases(lib)
-    exact = sample_cases(lib, "exact")
-    nodedefs, skipped = nodedef_cases(lib, only, subset, work)
+    found, skipped = collect(load_library(), None, only, subset, work)
+    everything = [case for kind in KINDS for case in found[kind]]
     timing = {"cycles_seconds": 0.0, "eevee_seconds": 0.0, "materials": 0}
-    sheet = measure(samples + exact + nodedefs, inst, tiles, work, timing)
+
+    def report(partial: bool) -> dict:
+        return write_report(out, found, skipped, timing, time.perf_counter() - start, tiles, tile_px, partial)
+
+    if isolate:
+        from eevee_isolate import measure_isolated
+
+        sheet = measure_isolated(everything, mosaics(everything, tiles * tiles), tiles, tile_px, work, timing,
+                                 isolate, lambda: report(True))
+    else:
+        sheet = measure(everything, Instrument(size=tiles * tile_px, scratch=work / "exr"), tiles, work, timing)
     contact_sheet(sheet, out / "contact_sheet.png")
-    compared = [c for c in nodedefs if c.result]
+    return report(False)
+
+
+def write_report(out: Path, found: dict[str, list[Case]], skipped: dict, timing: dict, seconds: float,
+                 tiles: int, tile_px: int, partial: bool) -> dict:
+    samples, exact = found["samples"], found["samples_exact"]
+    measured = [c for c in found["nodedefs"] if c.result]
+    compared = [c for c in measured if c.result["eevee_vs_cycles"] is not None]
     report = {
-        "nodedefs": {c.key: c.result for c in compared},
-        "samples": {c.key: c.result for c in samples},
-        "samples_exact": {c.key: c.result for c in exact},
+        "nodedefs": {c.key: c.result for c in measured},
+        "samples": {c.key: c.result for c in samples if c.result},
+        "samples_exact": {c.key: c.result for c in exact if c.result},
         "not_compared": skipped,
         "summary": {
+            "partial": partial,
             "compared": len(compared),
             "agree": sum(1 for c in compared if c.result["agrees"]),
+            "not_rendered": len(measured) - len(compared),
             "samples": len(samples),
             "samples_within_eval": _within(samples, "eevee_vs_eval"),
             "samples_cycles_within_eval": _within(samples, "cycles_vs_eval"),
@@ -388,11 +435,29 @@ def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str]) -> d
             "materials": timing["materials"],
             "eevee_seconds": round(timing["eevee_seconds"], 1),
             "cycles_seconds": round(timing["cycles_seconds"], 1),
-            "seconds": round(time.perf_counter() - start, 1),
+            "timeouts": timing.get("timeouts", 0),
+            "timed_out_seconds": round(timing.get("timed_out_seconds", 0.0), 1),
+            "seconds": round(seconds, 1),
         },
     }
     (out / "report.json").write_text(json.dumps(report, indent=1, sort_keys=True))
     return report
+
+
+def worker(spec: Path) -> int:
+    """One mosaic in this process, for eevee_isolate.run_worker."""
+    from eevee_isolate import worker as run_share
+
+    load_bridge()
+    from mtlx_bridge.mtlx_core.library import load_library
+
+    lib = load_library()
+
+    def share(wanted, work):
+        found, _ = collect(lib, wanted, [], False, work)
+        return [case for kind in KINDS for case in found[kind]]
+
+    return run_share(spec, share, measure_mosaic, lambda size, scratch: Instrument(size=size, scratch=scratch))
 
 
 def _within(cases: list[Case], key: str) -> int:
@@ -411,10 +476,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tiles", type=int, default=6, help="tiles per side of a mosaic (default 6: 36 graphs)")
     parser.add_argument("--tile-px", type=int, default=4, help="pixels per tile side (default 4)")
     parser.add_argument("--only", default="", help="comma-separated nodedef names")
+    parser.add_argument("--isolate", type=float, default=0.0, metavar="SECONDS",
+                        help="render each mosaic in its own process, killed and split after SECONDS")
+    if argv is None and sys.argv[1:2] == ["--worker"]:
+        return worker(Path(sys.argv[2]))
     args = parser.parse_args(argv)
-    report = run(args.out, args.subset, args.tiles, args.tile_px, [n for n in args.only.split(",") if n])
+    report = run(args.out, args.subset, args.tiles, args.tile_px, [n for n in args.only.split(",") if n],
+                 args.isolate)
     s = report["summary"]
-    print(f"eevee: {s['agree']}/{s['compared']} nodedefs within {TOLERANCE} of Cycles; samples within eval: "
+    print(f"eevee: {s['agree']}/{s['compared']} nodedefs within {TOLERANCE} of Cycles ({s['not_rendered']} not "
+          f"rendered, {s['timeouts']} mosaics over the limit); samples within eval: "
           f"{s['samples_within_eval']}/{s['samples']} (Cycles {s['samples_cycles_within_eval']}/{s['samples']}), "
           f"with exact image filtering {s['samples_exact_within_eval']}/{s['samples']} "
           f"(Cycles {s['samples_exact_cycles_within_eval']}/{s['samples']}); "
@@ -424,8 +495,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {key}: Eevee vs eval {_fmt(report['samples'].get(key, {}).get('eevee_vs_eval'))} (blender "
               f"filtering), {_fmt(value['eevee_vs_eval'])} (exact)")
     worst = sorted(((k, v) for k, v in {**report["samples"], **report["nodedefs"]}.items() if not v["agrees"]),
-                   key=lambda kv: -kv[1]["eevee_vs_cycles"])
+                   key=lambda kv: -(kv[1]["eevee_vs_cycles"] if kv[1]["eevee_vs_cycles"] is not None else np.inf))
     for key, value in worst[:20]:
+        if value["eevee_vs_cycles"] is None:
+            print(f"  {key}: not rendered: {value['note']}")
+            continue
         print(f"  {key}: eevee_vs_cycles {value['eevee_vs_cycles']:.3g}, eevee_vs_eval {value['eevee_vs_eval']}, "
               f"cycles_vs_eval {value['cycles_vs_eval']}")
     return 0

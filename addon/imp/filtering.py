@@ -27,7 +27,10 @@ FILTERINGS = ("blender", "exact")
 def apply_image_filtering(plan: ImportPlan, options: ImportOptions) -> list[str]:
     """Give the image nodes of ``plan`` the recipe the option asks for, in place; the report's info line
     saying which filtering was used (none when the plan has no image node)."""
-    images = [n for t in plan.trees for n in t.nodes if n.recipe is not None and n.recipe.hook == IMAGE_HOOK]
+    # By category: hextiledimage's recipe has the image hook too (it configures each of its lookups) but
+    # filters with its own blend, so it keeps its recipe under either option.
+    images = [n for t in plan.trees for n in t.nodes
+              if n.category == "image" and n.recipe is not None and n.recipe.hook == IMAGE_HOOK]
     if not images:
         return []
     if options.image_filtering != "exact":

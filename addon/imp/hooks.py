@@ -32,9 +32,9 @@ from ..context import ImportContext, is_shared_group
 from ..table.colorspaces import image_colorspace
 from ..table.families.color import FRAME_HOOK, TIME_HOOK
 from ..table.families.geometry import BLENDER_SPACE, SPACE_HOOK
-from ..table.families.hextile import HEXTILE_HOOK
 from ..table.families.math_more import TRANSFORM_HOOK
 from ..table.families.shading import HOOK as SHADING_HOOK
+from ..table.families.texture import IMAGE_HOOK
 from ..table.image_exact import EXACT_HOOK
 from ..table.images import EXTENSIONS, INTERPOLATIONS
 from . import image_exact
@@ -454,8 +454,7 @@ HOOKS: dict[str, Hook] = {
     "uvmap": _uvmap,
     SPACE_HOOK: _space,
     "geomprop": _geomprop,
-    "image": _image,
-    HEXTILE_HOOK: _image,
+    IMAGE_HOOK: _image,
     EXACT_HOOK: _image_exact,
     FRAME_HOOK: _frame_driver,
     TIME_HOOK: _time_driver,

@@ -137,6 +137,8 @@ def _measure(colours: Path, alphas: Path) -> dict:
             entry["alpha"] = float(np.abs(got_a - want_a).max())
             entry["alpha_spread"] = float(want_a.std())
         out[case] = entry
+        if case == "color3":
+            result_default = group
     # No file: MaterialX renders `default`; so does the recipe (the image hook's one-pixel default image).
     path = runner.tmp / "hextile_empty.mtlx"
     path.write_text(document("color3", "").replace(
@@ -145,6 +147,18 @@ def _measure(colours: Path, alphas: Path) -> dict:
     _report, result = runner._import(path)
     empty = runner.inst.render(runner.inst.native_material(result.groups["G"], "out"))[..., :3]
     out["empty"] = float(np.abs(empty - np.array([0.25, 0.5, 0.75])).max())
+    # image_filtering="exact" swaps the recipe of `image` nodes only: hex tiling blends its own lookups.
+    from mtlx_bridge.addon.context import ImportOptions
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+
+    _report, result = import_materialx(str(runner.tmp / "hextile_color3.mtlx"), ImportOptions(image_filtering="exact"))
+    exact = result.groups["G"]
+    out["exact_filtering"] = {
+        "textures": [(n.image.name if n.image else None, n.extension) for n in exact.nodes["n"].node_tree.nodes
+                     if n.bl_idname == "ShaderNodeTexImage"],
+        "rgb": float(np.abs(runner.inst.render(runner.inst.native_material(exact, "out"))[..., :3]
+                            - runner.inst.render(runner.inst.native_material(result_default, "out"))[..., :3]).max()),
+    }
     return out
 
 
@@ -183,6 +197,11 @@ def test_hextiledimage_agrees_with_materialx_osl(measured):
 
 def test_hextiledimage_without_a_file_renders_its_default(measured):
     assert measured["empty"] <= 1e-6, measured["empty"]
+
+
+def test_hextiledimage_keeps_its_recipe_under_exact_image_filtering(measured):
+    entry = measured["exact_filtering"]
+    assert entry["textures"] == [["texels.png", "REPEAT"]] * 3 and entry["rgb"] <= 1e-6, entry
 
 
 def main(argv: list[str]) -> int:

@@ -28,8 +28,8 @@ from ..recipe import Entry, Recipe, SocketRef, port_types, register
 from ..recipe_builder import Operand, RecipeBuilder
 from ..surface_exprs import I
 from ..types import companion
+from .texture import IMAGE_HOOK
 
-HEXTILE_HOOK = "hextile"  # the image hook, for every Image Texture node of the group (imp/hooks.py)
 _SQRT3_2 = pymath.sqrt(3.0) * 2.0
 _SKEW = -0.57735027  # -tan(30 degrees), as MaterialX writes it
 _STRETCH = 1.15470054  # 2 tan(30 degrees)
@@ -140,7 +140,7 @@ def _hextiledimage(nd: NodeDef) -> Recipe | None:
         aw = _blend_weights(b, [1.0, 1.0, 1.0], weights, r)
         alpha = [b.math("MULTIPLY", x, (k, "Alpha")) for x, k in zip(aw, keys, strict=True)]
         outputs[companion("out")] = b.math("ADD", b.math("ADD", alpha[0], alpha[1]), alpha[2])
-    return b.recipe(outputs, hook=HEXTILE_HOOK)
+    return b.recipe(outputs, hook=IMAGE_HOOK)
 
 
 def _turned(b: RecipeBuilder, axis: str, angle: SocketRef) -> SocketRef:
@@ -189,7 +189,7 @@ def _hextilednormalmap(nd: NodeDef) -> Recipe | None:
     w = _blend_weights(b, [1.0, 1.0, 1.0], weights, r)
     grads = [_gradient(b, _tile_normal(b, key, angle), x) for (key, angle), x in zip(tiles, w, strict=True)]
     total = b.vmath("ADD", b.vmath("ADD", grads[0], grads[1]), grads[2])
-    return b.recipe({"out": b.vmath("NORMALIZE", b.vmath("SUBTRACT", I("normal"), total))}, hook=HEXTILE_HOOK)
+    return b.recipe({"out": b.vmath("NORMALIZE", b.vmath("SUBTRACT", I("normal"), total))}, hook=IMAGE_HOOK)
 
 
 def register_family() -> None:
