@@ -1,6 +1,7 @@
 """Eevee against Cycles and the core's evaluation, on mosaics of imported graphs.
 
     .venv/bin/python bench/eevee.py --out DIR [--subset] [--tiles 6] [--tile-px 4] [--only ND_a,ND_b]
+                                    [--isolate SECONDS]
 
 Eevee compiles one GLSL shader per material, and on a machine without a GPU (Mesa's software OpenGL) a compile
 costs about a minute. So the nodedefs are rendered as mosaics: one material holds up to tiles x tiles imported
@@ -19,13 +20,18 @@ takes the samples plus one or two nodedefs of a dozen families, for the CI test.
 lookups too (mtlx_core/image_eval.py), so the image sample and the image nodedefs get an ``eevee_vs_eval``; why
 Eevee's Linear image filtering differs here is in fidelity/known_differences.md §5. The samples are imported a
 second time with ``image_filtering="exact"`` (the recipe that filters in nodes, table/image_exact.py) and shown
-in the same mosaics, so both imports are measured from the one shader compile: ``samples_exact``.
+in the same mosaics, so both imports are measured from the one shader compile: ``samples_exact``; so are the
+nodedefs whose import holds an image node: ``nodedefs_exact``.
+
+``--isolate SECONDS`` renders every mosaic in its own process and splits one that overruns (bench/eevee_isolate.py),
+for the full library, where Mesa's compiler stalls on a few shaders.
 
 DIR/report.json::
 
     {"nodedefs": {ND: {"eevee_vs_cycles", "eevee_vs_eval", "cycles_vs_eval", "agrees"}},
      "samples": {"file:graph/output": {... same keys ...}},
      "samples_exact": {"file:graph/output": {... same keys, imported with image_filtering="exact" ...}},
+     "nodedefs_exact": {ND: {... the nodedefs with an image node, imported with image_filtering="exact" ...}},
      "summary": {"compared", "agree", "materials", "seconds", "eevee_seconds", "cycles_seconds", ...}}
 
 DIR/contact_sheet.png shows, per mosaic, Eevee | Cycles | |difference| x 100.
@@ -34,7 +40,6 @@ DIR/contact_sheet.png shows, per mosaic, Eevee | Cycles | |difference| x 100.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -44,11 +49,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fidelity_lib import CHANNELS, ROOT, Instrument, captured_fd, display, draw_text, load_bridge, write_png
+from eevee_report import TOLERANCE, contact_sheet, write_report
+from fidelity_lib import CHANNELS, ROOT, Instrument, captured_fd, display, load_bridge
 
 from fidelity import document_targets, nodedef_document, value_nodedefs
 
-TOLERANCE = 1e-3
 SIGN = "mx_eevee_sign"
 # Families for --subset: the first nodedefs of these categories whose import maps natively.
 SUBSET = ("ND_add_float", "ND_multiply_color3", "ND_mix_color3", "ND_clamp_vector3", "ND_smoothstep_float",
@@ -74,7 +79,8 @@ class Case:
     output: str
     type: str
     evaluate: object  # (u, v) -> tuple of floats, or raises MtlxError
-    kind: str = "nodedefs"  # or "samples", "samples_exact": the report section
+    kind: str = "nodedefs"  # or "samples", "samples_exact", "nodedefs_exact": the report section
+    images: bool = False  # the import holds an image node
     eval_error: str = ""
     result: dict = field(default_factory=dict)
 
@@ -203,8 +209,11 @@ def eevee_render(inst: Instrument, material, path: Path) -> np.ndarray:
     return pixels
 
 
-def nodedef_cases(lib, only: list[str], subset: bool, work: Path) -> tuple[list[Case], dict]:
-    """Import each candidate nodedef's one-node document; the cases that imported natively, and why others not."""
+def nodedef_cases(lib, only: list[str], subset: bool, work: Path,
+                  image_filtering: str = "blender") -> tuple[list[Case], dict]:
+    """Import each candidate nodedef's one-node document; the cases that imported natively, and why others not.
+    ``images``: the import has an image node (which image_filtering="exact" may filter in nodes)."""
+    from mtlx_bridge.addon.context import ImportOptions
     from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.evaluate import Evaluator
     from mtlx_bridge.mtlx_core.read import read_file
@@ -221,7 +230,7 @@ def nodedef_cases(lib, only: list[str], subset: bool, work: Path) -> tuple[list[
         path = work / f"{name}.mtlx"
         path.write_text(text)
         with captured_fd(1), captured_fd(2):
-            report, result = import_materialx(str(path))
+            report, result = import_materialx(str(path), ImportOptions(image_filtering=image_filtering))
         if result is None or report.unsupported:
             skipped[name] = ("placeholder: " + ", ".join(sorted({u["category"] for u in report.unsupported}))
                              if result is not None else "import failed: " + "; ".join(report.errors))
@@ -231,7 +240,8 @@ def nodedef_cases(lib, only: list[str], subset: bool, work: Path) -> tuple[list[
             group = result.groups.get(opath.rsplit("/", 1)[0])
             key = name if len(outputs) == 1 else f"{name}:{opath.rsplit('/', 1)[1]}"
             cases.append(Case(key, group, opath.rsplit("/", 1)[1], otype,
-                              lambda uv, e=evaluator, p=opath: e.evaluate_path(p, at=uv).value))
+                              lambda uv, e=evaluator, p=opath: e.evaluate_path(p, at=uv).value,
+                              images=any(line.startswith("image filtering:") for line in report.info)))
     return cases, skipped
 
 
@@ -346,20 +356,7 @@ def bpy_remove(material) -> None:
     bpy.data.materials.remove(material)
 
 
-def contact_sheet(rows: list[np.ndarray], path: Path) -> None:
-    if not rows:
-        return
-    scale = max(1, 96 // rows[0].shape[0])
-    big = [np.repeat(np.repeat(r, scale, axis=0), scale, axis=1) for r in rows]
-    canvas = np.concatenate([np.pad(b, ((0, 4), (0, 0), (0, 0))) for b in big], axis=0)
-    labels = np.zeros((9, canvas.shape[1], 3))
-    width = big[0].shape[1] // 3
-    for i, text in enumerate(("EEVEE", "CYCLES", "DIFF X100")):
-        draw_text(labels, text, 2 + i * width, 2)
-    write_png(path, np.concatenate([labels, canvas], axis=0))
-
-
-KINDS = ("samples", "samples_exact", "nodedefs")
+KINDS = ("samples", "samples_exact", "nodedefs", "nodedefs_exact")
 
 
 def collect(lib, wanted: list[tuple[str, str]] | None, only: list[str], subset: bool,
@@ -367,8 +364,12 @@ def collect(lib, wanted: list[tuple[str, str]] | None, only: list[str], subset: 
     """The cases of each report section, imported into this Blender session, and the nodedefs not compared.
     With ``wanted`` ((kind, key) pairs, a worker's share), only the sections and nodedefs it names."""
     kinds = {kind for kind, _ in wanted} if wanted is not None else set(KINDS)
+
+    def named(kind: str) -> list[str]:
+        return sorted({key.split(":")[0] for k, key in wanted if k == kind})
+
     if wanted is not None:
-        only = sorted({key.split(":")[0] for kind, key in wanted if kind == "nodedefs"})
+        only = named("nodedefs")
     found: dict[str, list[Case]] = {kind: [] for kind in KINDS}
     if "samples" in kinds:
         found["samples"] = sample_cases(lib)
@@ -377,6 +378,11 @@ def collect(lib, wanted: list[tuple[str, str]] | None, only: list[str], subset: 
     skipped: dict = {}
     if "nodedefs" in kinds and (only or wanted is None):
         found["nodedefs"], skipped = nodedef_cases(lib, only, subset, work)
+    # The nodedefs with an image node once more with image_filtering="exact", as the samples are.
+    imaged = named("nodedefs_exact") if wanted is not None else sorted(
+        {c.key.split(":")[0] for c in found["nodedefs"] if c.images})
+    if imaged:
+        found["nodedefs_exact"], _ = nodedef_cases(lib, imaged, False, work, "exact")
     for kind, cases in found.items():
         for case in cases:
             case.kind = kind
@@ -410,40 +416,6 @@ def run(out: Path, subset: bool, tiles: int, tile_px: int, only: list[str], isol
     return report(False)
 
 
-def write_report(out: Path, found: dict[str, list[Case]], skipped: dict, timing: dict, seconds: float,
-                 tiles: int, tile_px: int, partial: bool) -> dict:
-    samples, exact = found["samples"], found["samples_exact"]
-    measured = [c for c in found["nodedefs"] if c.result]
-    compared = [c for c in measured if c.result["eevee_vs_cycles"] is not None]
-    report = {
-        "nodedefs": {c.key: c.result for c in measured},
-        "samples": {c.key: c.result for c in samples if c.result},
-        "samples_exact": {c.key: c.result for c in exact if c.result},
-        "not_compared": skipped,
-        "summary": {
-            "partial": partial,
-            "compared": len(compared),
-            "agree": sum(1 for c in compared if c.result["agrees"]),
-            "not_rendered": len(measured) - len(compared),
-            "samples": len(samples),
-            "samples_within_eval": _within(samples, "eevee_vs_eval"),
-            "samples_cycles_within_eval": _within(samples, "cycles_vs_eval"),
-            "samples_exact_within_eval": _within(exact, "eevee_vs_eval"),
-            "samples_exact_cycles_within_eval": _within(exact, "cycles_vs_eval"),
-            "tolerance": TOLERANCE,
-            "tiles": tiles, "tile_px": tile_px,
-            "materials": timing["materials"],
-            "eevee_seconds": round(timing["eevee_seconds"], 1),
-            "cycles_seconds": round(timing["cycles_seconds"], 1),
-            "timeouts": timing.get("timeouts", 0),
-            "timed_out_seconds": round(timing.get("timed_out_seconds", 0.0), 1),
-            "seconds": round(seconds, 1),
-        },
-    }
-    (out / "report.json").write_text(json.dumps(report, indent=1, sort_keys=True))
-    return report
-
-
 def worker(spec: Path) -> int:
     """One mosaic in this process, for eevee_isolate.run_worker."""
     from eevee_isolate import worker as run_share
@@ -458,11 +430,6 @@ def worker(spec: Path) -> int:
         return [case for kind in KINDS for case in found[kind]]
 
     return run_share(spec, share, measure_mosaic, lambda size, scratch: Instrument(size=size, scratch=scratch))
-
-
-def _within(cases: list[Case], key: str) -> int:
-    """How many cases have ``key`` measured and within the tolerance (0 counts: `or` would drop it)."""
-    return sum(1 for c in cases if c.result.get(key) is not None and c.result[key] <= TOLERANCE)
 
 
 def _fmt(value: float | None) -> str:
@@ -488,7 +455,9 @@ def main(argv: list[str] | None = None) -> int:
           f"rendered, {s['timeouts']} mosaics over the limit); samples within eval: "
           f"{s['samples_within_eval']}/{s['samples']} (Cycles {s['samples_cycles_within_eval']}/{s['samples']}), "
           f"with exact image filtering {s['samples_exact_within_eval']}/{s['samples']} "
-          f"(Cycles {s['samples_exact_cycles_within_eval']}/{s['samples']}); "
+          f"(Cycles {s['samples_exact_cycles_within_eval']}/{s['samples']}); nodedefs with an image node imported "
+          f"with exact image filtering: {s['nodedefs_exact_agree']}/{s['nodedefs_exact']} within {TOLERANCE} of "
+          f"Cycles; "
           f"{s['materials']} mosaics, Eevee {s['eevee_seconds']} s, "
           f"Cycles {s['cycles_seconds']} s, total {s['seconds']} s")
     for key, value in report["samples_exact"].items():

@@ -116,7 +116,9 @@ def _space(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> Non
 def _geomprop(node: bpy.types.Node, plan_node: NodePlan, ctx: ImportContext) -> None:
     name = _string(plan_node, "geomprop")
     if not name:
-        ctx.warn(f"{_where(plan_node, node)}: geompropvalue without a geomprop name reads nothing (0)")
+        # measured: an Attribute node without a name reads 0 in Cycles but the active UV map in Eevee
+        ctx.warn(f"{_where(plan_node, node)}: geompropvalue without a geomprop name reads nothing: 0 in Cycles, "
+                 "the active UV map in Eevee (MaterialX gives its `default`)")
     node.attribute_name = name
 
 
