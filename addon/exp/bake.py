@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from ..table.reverse import expansion
 from .natives import is_native
-from .records import GNode, GSocket, GTree, Trees
+from .records import GNode, GSocket, GTree, Trees, fresh_name
 from .unmap import GROUP_IN, GROUP_OUT
 
 MATERIAL_OUT = "ShaderNodeOutputMaterial"
@@ -241,12 +241,12 @@ def _replace(tree: GTree, name: str, items: list[Baked]) -> list[str]:
     node = tree.node(name)
     before = _live(tree)
     taken = {n.name for n in tree.nodes} - {name}
-    uv = GNode(_fresh(f"{name}_uv", taken), "ShaderNodeUVMap", location=node.location, props={"uv_map": ""},
+    uv = GNode(fresh_name(f"{name}_uv", taken), "ShaderNodeUVMap", location=node.location, props={"uv_map": ""},
                outputs=[GSocket("UV", "UV", "VECTOR", from_kind="VECTOR")])
     new, rewire = [uv], {}
     for b in items:
         out = node.output(b.target.socket)
-        img_name = _fresh(name if len(items) == 1 else f"{name}_{out.name}", taken)
+        img_name = fresh_name(name if len(items) == 1 else f"{name}_{out.name}", taken)
         vector = b.target.kind == "VECTOR"
         img = GNode(img_name, "ShaderNodeTexImage", label=node.label, location=node.location,
                     props={"interpolation": "Linear", "extension": "EXTEND", "projection": "FLAT"},
@@ -258,7 +258,7 @@ def _replace(tree: GTree, name: str, items: list[Baked]) -> list[str]:
         new.append(img)
         rewire[(name, out.identifier)] = (img_name, "Color")
         if b.target.kind == "VALUE":
-            red = GNode(_fresh(f"{img_name}_red", taken), "ShaderNodeSeparateColor", location=node.location,
+            red = GNode(fresh_name(f"{img_name}_red", taken), "ShaderNodeSeparateColor", location=node.location,
                         props={"mode": "RGB"},
                         inputs=[GSocket("Color", "Color", "RGBA", None, True, [(img_name, "Color")], "RGBA")],
                         outputs=[GSocket("Red", "Red", "VALUE", from_kind=out.from_kind),
@@ -274,14 +274,6 @@ def _replace(tree: GTree, name: str, items: list[Baked]) -> list[str]:
     drop = [n.name for n in tree.nodes if n.name in gone and n.bl_idname not in _STRUCTURE]
     tree.nodes[:] = [n for n in tree.nodes if n.name not in drop]
     return drop
-
-
-def _fresh(name: str, taken: set[str]) -> str:
-    out, i = name, 1
-    while out in taken:
-        out, i = f"{name}_{i}", i + 1
-    taken.add(out)
-    return out
 
 
 def _live(tree: GTree) -> set[str]:

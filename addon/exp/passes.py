@@ -17,6 +17,8 @@ from ...mtlx_core.library import load_library
 from ..context import ExportContext
 from ..table.reverse import Memo, reverse_node, selecting_props
 from .gather import gather
+from .gather_spaces import texture_spaces
+from .generated import rewrite_generated
 from .natives import NativeExport, expand_natives
 from .records import GNode, Record, Trees
 from .scope import separate_top_level
@@ -59,10 +61,12 @@ def unmap_trees(ctx: ExportContext, materials: Iterable = (), node_groups: Itera
         ctx.library = load_library(ctx.options.search_paths)
     materials, node_groups = tuple(materials), tuple(node_groups)
     trees = gather(materials, node_groups, selecting_props(ctx.library))
+    # before the bake, which then doesn't take Generated coordinates for inexpressible
+    generated = rewrite_generated(trees, *texture_spaces(materials))
     if prepare is not None:
         prepare(trees)
     renamed = separate_top_level(trees)
     natives = expand_natives(trees, ctx.library, ctx.options.surface)  # native nodes -> the MaterialX nodes they are
     natives.warnings[:0] = [f"{where}: renamed '{new}' so that it doesn't take another material's nodegraph name"
-                            for where, new in renamed]
+                            for where, new in renamed] + generated
     return Unmapped(trees, Unmapper(trees, ctx.library, reverse=reverser(ctx)), natives)

@@ -86,3 +86,12 @@ class GTree:
 
 
 Trees = dict[str, GTree]  # gathered trees: material trees keyed "material:<name>", groups by datablock name
+
+
+def fresh_name(name: str, taken: set[str]) -> str:
+    """``name``, or ``name_1``, ``name_2``... the first not in ``taken``; added to it."""
+    out, i = name, 1
+    while out in taken:
+        out, i = f"{name}_{i}", i + 1
+    taken.add(out)
+    return out

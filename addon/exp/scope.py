@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 
-from .records import GNode, GTree, Trees
+from .records import GNode, GTree, Trees, fresh_name
 from .unmap import mtlx_name, valid_name
 
 
@@ -29,7 +29,7 @@ def separate_top_level(trees: Trees) -> list[tuple[str, str]]:
             name = mtlx_name(node)
             first = seen.get(name)
             if node.bl_idname == "ShaderNodeGroup" and first is not None and not _same_use(first, node):
-                new = _fresh(f"{name}_{valid_name(tree.name)}", taken)
+                new = fresh_name(f"{name}_{valid_name(tree.name)}", taken)
                 renamed.append((f"{tree.name}/{node.name}", new))
                 rename_node(tree, node, new)
                 name = new
@@ -43,14 +43,6 @@ def _same_use(a: GNode, b: GNode) -> bool:
     return (a.bl_idname == b.bl_idname == "ShaderNodeGroup" and a.group == b.group and a.custom == b.custom
             and [(s.identifier, s.value, s.links) for s in a.inputs] == [(s.identifier, s.value, s.links)
                                                                         for s in b.inputs])
-
-
-def _fresh(name: str, taken: set[str]) -> str:
-    out, i = name, 1
-    while out in taken:
-        out, i = f"{name}_{i}", i + 1
-    taken.add(out)
-    return out
 
 
 def rename_node(tree: GTree, node: GNode, new: str) -> None:

@@ -4,7 +4,8 @@ MaterialX has no node for is lost (``LOST_OUTPUTS``; exp/natives.py names it in 
 
 - Texture Coordinate: UV -> texcoord, Object -> position (object), Normal -> normal (object), Reflection ->
   V - 2 (N . V) N of the world view direction and normal (Cycles reflects the incoming direction about the
-  shading normal, in world space; front faces, as Fresnel). Generated, Camera, Window: lost.
+  shading normal, in world space; front faces, as Fresnel). Generated: lost here; with an object using the
+  exported material, exp/generated.py has already made it position * scale + offset. Camera, Window: lost.
 - UV Map -> texcoord (active map) or geompropvalue (named). Color Attribute -> geomcolor or geompropvalue the
   same way, Alpha its 4th channel. Attribute (Geometry type) -> geompropvalue of the output's type, Alpha the
   4th channel of a color4 read; Object, Instancer and View Layer attributes: lost.
@@ -38,8 +39,9 @@ _NO_SCREEN = "MaterialX has no camera or screen space"
 # Blender output -> why it has no MaterialX form, per node type (the export's warning names the output and this).
 LOST_OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeTexCoord": {
-        "Generated": "Blender's Generated coordinates span the object's bounding box, which MaterialX has no node "
-                     "for",
+        "Generated": "Blender's Generated coordinates span the object's texture space (its bounding box by "
+                     "default), which MaterialX has no node for; the export writes them as object-space position "
+                     "only with the texture space of an object using the exported material",
         "Camera": _NO_SCREEN, "Window": _NO_SCREEN},
     "ShaderNodeNewGeometry": {
         "Tangent": "Blender's Geometry Tangent runs around the object's Z axis (from Generated coordinates); "

@@ -1,5 +1,8 @@
 """Blender's procedural textures and view-dependent inputs as graphs of stdlib MaterialX nodes:
 
+"Vector linked" below: an unlinked Vector reads Generated coordinates, which exp/generated.py links to
+object-space position with the texture space of an object using the material before these mappings run.
+
 - Noise Texture, 2D or 3D, type fBm, Vector linked (unlinked it reads Generated coordinates, which
   MaterialX has no node for), Fac output: Blender's fBm octave by octave, each octave a noise2d/noise3d at the
   point times Blender's own scale factor (lacunarity^i, multiplied as Blender does): FACTS and families/noise.py

@@ -134,7 +134,8 @@ def voronoi_lost(node: GNode) -> str | None:
     if linked(node, "Detail") or float(value_of(node, "Detail", 0.0)) != 0.0:
         return "Detail above 0 (Blender's fractal Voronoi): MaterialX's worleynoise has a single octave"
     if not linked(node, "Vector"):
-        return "the Vector input is unlinked: Blender reads Generated coordinates, which MaterialX has no node for"
+        return ("the Vector input is unlinked: Blender reads Generated coordinates, which MaterialX has no node for "
+                "(written as object-space position only with the texture space of an object using the material)")
     used = [o.identifier for o in node.outputs if o.from_kind]
     lost = [o for o in used if o in VORONOI_LOST_OUTPUTS]
     if lost and len(lost) == len(used):
