@@ -393,3 +393,17 @@ def extension_asset_libraries() -> bool:
     ``enable_on_install``), ``bpy.utils.extension_path_user`` and the wheel selection by Python version are the
     same in all three. (``hasattr`` can't tell: ``bpy.ops`` answers any name, so this reads ``dir``.)"""
     return "package_asset_library_enable" in dir(bpy.ops.extensions)
+
+
+@functools.cache
+def has_string_sockets() -> bool:
+    """Whether shader group interfaces take String sockets. 5.3: yes (links draw, save, reopen, Cycles renders);
+    5.0 and 4.5: TypeError. Used by imp/pipeline.py (the plan's string_sockets, imp/strings.py)."""
+    group = bpy.data.node_groups.new(_SCRATCH, "ShaderNodeTree")
+    try:
+        group.interface.new_socket("probe", in_out="INPUT", socket_type="NodeSocketString")
+        return True
+    except TypeError:
+        return False
+    finally:
+        bpy.data.node_groups.remove(group)

@@ -6,7 +6,7 @@ recipe made it and set its socket values, before any link is made: ``fn(node, pl
 import's ``ImportContext`` (folders, options, warnings).
 
 The plan records string and filename inputs (which can't be sockets) in
-``plan_node.props["mtlx_strings"]`` (see plan.py ``_property_value``).
+``plan_node.props["mtlx_strings"]`` (see strings.py ``_property_value``).
 
 A multi-node recipe is one group shared by every node of a nodedef, so a hook that must change something
 inside it for one instance gives that instance a *variant*: a copy of the group, itself shared by every

@@ -24,6 +24,7 @@ from ...mtlx_core.library_versions import describe, differing_library_versions
 from ...mtlx_core.read import read_file
 from ...mtlx_core.upgrade import upgrade_document
 from ...mtlx_core.validate import validate_document
+from ..blender import compat
 from ..context import ImportContext, ImportOptions, ImportReport, Progress, is_shared_group, is_top_level
 from .filtering import apply_image_filtering
 from .osl_plan import apply_approximate, definition_preference
@@ -68,7 +69,8 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.info += describe(uses, read_version)
     progress(0.2, "planning")
     ctx.document = doc
-    plan = plan_document(doc, library, definition_preference(library, options))
+    plan = plan_document(doc, library, definition_preference(library, options),
+                         string_sockets=compat.has_string_sockets())
     report.info += apply_image_filtering(plan, options)  # the image recipe the options ask for
     osl_lines, report.osl_nodes = apply_approximate(plan, ctx, library)  # Script nodes, if the options ask
     report.info += osl_lines

@@ -8,8 +8,9 @@ the document-level nodes they reach. Trees are listed in build order, innermost 
 because every bpy edit costs time proportional to the tree and to every tree that uses it (shared FACTS).
 Values written on inputs reach Blender in the working colour space and target units (convert.py), recorded so
 export writes them back as read. A color4/vector4 port also gets a companion Float socket for its 4th channel,
-in every interface, value and link (channels.py). The plan's data types are in plan_data.py, the materials and the
-document group in plan_scope.py.
+in every interface, value and link (channels.py). String and filename values are resolved here, for the build
+hooks, and the string nodes are small groups (strings.py). The plan's data types are in plan_data.py, the
+materials and the document group in plan_scope.py.
 
 What every node of one nodedef shares (its interface and defaults) and what links ask of a node again (its nodedef,
 its default output, its parent's name path) are worked out once (5,000 nodes: 0.51 s -> 0.26 s CPU).
@@ -19,14 +20,12 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
-import re
 from collections.abc import Callable
 
 from ...mtlx_core.errors import Issue, MtlxError, Severity
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Document, Element, Input, Node, NodeDef, NodeGraph, Output, Port
-from ...mtlx_core.resolve import Resolver, resolved_filename
+from ...mtlx_core.resolve import Resolver
 from ...mtlx_core.validate_types import rough_match
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, parse_value
 from ..context import VIA_OUTPUTS
@@ -48,21 +47,19 @@ from .plan_data import (
     element_props,
 )
 from .plan_scope import DocumentScope
+from .strings import StringValues, is_string
 
 MAX_PLACEHOLDER_INPUTS = 256  # sockets on a placeholder group; a node may list more (hostile input)
-# Nodes whose output is one of their inputs unchanged: a string or filename read through one is that input's.
-_PASS_THROUGH = {"constant": "value", "dot": "in"}
-# An absolute Windows path (drive letter or UNC share): on another system it names a file of the machine that
-# wrote the document, and joining it to the document's folder would only make a path that exists nowhere.
-_WINDOWS_ABSOLUTE = re.compile(r"^(?:[A-Za-z]:[\\/]|\\\\[^\\/]+[\\/])")
 
 
-class Planner(DocumentScope):
-    """Builds an ImportPlan for one document."""
+class Planner(DocumentScope, StringValues):
+    """Builds an ImportPlan for one document. ``string_sockets``: the running Blender has String interface
+    sockets (strings.py)."""
 
     def __init__(self, doc: Document, library: Library,
-                 prefer_definition: Callable[[NodeDef], bool] | None = None):
+                 prefer_definition: Callable[[NodeDef], bool] | None = None, string_sockets: bool = False):
         self.doc = doc
+        self.string_sockets = string_sockets
         # A nodedef with an approximate recipe is planned as its nodegraph implementation where this says so
         # (import option approximate="osl": the colour noises wrap the vector ones, which become exact).
         self.prefer_definition = prefer_definition
@@ -123,10 +120,10 @@ class Planner(DocumentScope):
         key = f"{prefix}/{self._path(graph)}" if prefix else self._path(graph)
         self._graph_keys[id(graph)] = key
         tree = TreePlan(key=key, kind="group", name=key, depth=self._depth(graph))
-        tree.props = element_props(graph, self._path(graph))
+        tree.props = element_props(graph, self._path(graph), as_read=self._string_output_as_read)
         tree.inputs = [self._socket(i) for i in graph.inputs()]
         for port, sp in zip(graph.inputs(), tree.inputs, strict=True):
-            if sp.default is not None:
+            if sp.default is not None and not is_string(port.type):
                 sp.default = self.converter.apply(port, sp.default, tree.props, self.issues)
         tree.inputs = channels.expand_sockets(tree.inputs)
         tree.outputs = channels.expand_sockets(self._socket(o) for o in graph.outputs())
@@ -138,8 +135,9 @@ class Planner(DocumentScope):
 
     def _socket(self, port: Port) -> SocketPlan:
         mtype = port.type
-        default = self._value(port) if "value" in port.attrs else None
-        return SocketPlan(port.name, mtype, socket_type(mtype), default, dict(port.attrs))
+        string = self._string_socket_type(mtype)
+        default = port.attrs.get("value") if string else self._value(port) if "value" in port.attrs else None
+        return SocketPlan(port.name, mtype, socket_type(mtype) or string, default, dict(port.attrs))
 
     def _value(self, port: Port) -> Value | None:
         text = port.attrs.get("value")
@@ -156,7 +154,7 @@ class Planner(DocumentScope):
         for el in members:
             if isinstance(el, NodeGraph):
                 node = NodePlan(el.name, "group", "nodegraph", group=self._graph_key(el),
-                                props=element_props(el, self._path(el)))
+                                props=element_props(el, self._path(el), as_read=self._string_output_as_read))
                 self._place(node, el)
                 tree.nodes.append(node)
                 for port in el.inputs():
@@ -192,6 +190,7 @@ class Planner(DocumentScope):
         if recipe is not None and not recipe.exact and self.prefer_definition is not None and \
                 self.prefer_definition(nodedef):
             recipe = None
+        string_node = False
         if el.category in MATERIAL_CATEGORIES and recipe is not None:
             node.kind = "output"
         if recipe is not None:
@@ -203,6 +202,8 @@ class Planner(DocumentScope):
         elif nodedef is not None and self.library.implementation_graph(nodedef) is not None:
             node.kind = "group"
             node.group = self._plan_definition(nodedef, el)
+        elif string_node := self._string_node(el, nodedef, node):
+            pass  # a constant, dot or geompropvalueuniform of a string type: its shared group (strings.py)
         else:
             node.group = self._plan_placeholder(el, nodedef)
             node.label = f"UNSUPPORTED {el.category}"
@@ -215,6 +216,8 @@ class Planner(DocumentScope):
                 self._link_port(tree, port, el.name, port.name, node)
         if nodedef is not None:
             self._default_geomprops(tree, el, nodedef)
+        if string_node:
+            self._label_string_node(node, el)
         return node
 
     def _recipe_interface(self, nodedef: NodeDef, recipe: Recipe
@@ -378,9 +381,8 @@ class Planner(DocumentScope):
         except MtlxError as exc:
             self._issue(Severity.ERROR, exc.message, port)
             return
-        if node is not None and is_property_only(port.type) and not is_matrix(port.type):
-            self._property_value(port, node)
-            return
+        if is_property_only(port.type) and not is_matrix(port.type) and self._string_port(port, hop, node):
+            return  # strings.py: recorded on the node, or kept in the graph's record
         if hop is None:
             if node is not None and is_matrix(port.type):  # its rows (matrices.py)
                 matrices.write_value(node, port)
@@ -442,69 +444,6 @@ class Planner(DocumentScope):
         tree.nodes.append(holder)
         tree.links.append(LinkPlan(holder.name, "out", node.name, port.name))
 
-    def _property_value(self, port: Port, node: NodePlan) -> None:
-        """Strings and filenames can't be sockets: resolve them now (through interfaces, definition instances
-        and constant or dot nodes) and record the value, with fileprefix applied and its colorspace, for the
-        build hooks. A string computed by any other node can't be known before rendering: a warning."""
-        source = self._constant_source(port)
-        if source is None:
-            return
-        value = resolved_filename(source) if source.type == "filename" else source.get("value")
-        if value is None:
-            return
-        record = {"type": port.type, "value": value}
-        origin = source.source_file or self.doc.filename
-        if origin:
-            record["folder"] = os.path.dirname(os.path.abspath(origin))
-        colorspace = source.inherited("colorspace") or port.inherited("colorspace")
-        if colorspace:
-            record["colorspace"] = colorspace
-        if port.type == "filename" and os.name != "nt" and _WINDOWS_ABSOLUTE.match(value):
-            # Looked for by its file name in the document's and the texture folders, never joined whole to them.
-            base = re.split(r"[\\/]", value)[-1]
-            self._issue(Severity.WARNING, f"file '{value}' is an absolute Windows path, from the machine that "
-                        f"wrote the document; it is looked for here by its name '{base}' (beside the document "
-                        "and in the texture folders)", source)
-            record["value"] = base
-            record["written"] = value
-        node.props.setdefault("mtlx_strings", {})[port.name] = record
-
-    def _constant_source(self, port: Port) -> Port | None:
-        """The port holding a string or filename input's value (or its nodedef default), followed through
-        interfaces, definition instances and pass-through nodes; None (with a warning or an error) when the
-        value comes from a node that computes it."""
-        source: Element = port
-        frame = len(self._instances)  # each interface hop leaves one definition instance outwards
-        seen: set[int] = set()
-        while True:
-            try:
-                found = self.resolver.source(source)
-            except MtlxError as exc:
-                self._issue(Severity.ERROR, exc.message, port)
-                return None
-            if found.kind == "interface":
-                frame -= 1
-                outer = self._instances[frame].input(found.element.name) if frame >= 0 else None
-                if outer is not None:
-                    source = outer
-                    continue
-                return found.element  # the nodedef's default
-            if found.kind != "node":
-                return found.element  # a value, or an unconnected port
-            node = found.element
-            through = _PASS_THROUGH.get(node.category)
-            if through is None or id(node) in seen:
-                self._issue(Severity.WARNING, f"{port.type} input '{port.name}' reads node '{node.name}' "
-                            f"({node.category}), whose value can't be known before rendering; the input is "
-                            "left unset", port)
-                return None
-            seen.add(id(node))
-            inner = node.input(through)
-            if inner is None:
-                nodedef = self.library.match(node)
-                return self.library.nodedef_input(nodedef, through) if nodedef is not None else None
-            source = inner
-
     def _default_output(self, node: Node) -> str:
         name = self._default_outputs.get(id(node))
         if name is None:  # once per node: links from it ask again, and matching a node costs a walk of its ports
@@ -529,6 +468,8 @@ class Planner(DocumentScope):
         self.issues.append(Issue(severity, message, el.source_file, el.line, el.name_path, code))
 
 
-def plan_document(doc: Document, library: Library,
-                  prefer_definition: Callable[[NodeDef], bool] | None = None) -> ImportPlan:
-    return Planner(doc, library, prefer_definition).plan()
+def plan_document(doc: Document, library: Library, prefer_definition: Callable[[NodeDef], bool] | None = None,
+                  string_sockets: bool = False) -> ImportPlan:
+    """The build plan of a document; ``string_sockets``: the running Blender has String interface sockets
+    (compat), so string and filename ports of groups become sockets (strings.py)."""
+    return Planner(doc, library, prefer_definition, string_sockets).plan()

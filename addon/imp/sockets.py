@@ -41,7 +41,7 @@ def fit_value(mtype: str | None, value, width: int):
 
 
 def _width(current) -> int:
-    return len(current) if hasattr(current, "__len__") else 0
+    return len(current) if hasattr(current, "__len__") and not isinstance(current, str) else 0
 
 
 def set_socket_value(sock, mtype: str, value) -> None:

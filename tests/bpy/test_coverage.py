@@ -23,12 +23,14 @@ from tests.bpy.harness import bridge
 pytestmark = pytest.mark.bpy
 FOLDERS = ("stdlib", "pbrlib", "bxdf")
 SHIPPED_MATERIALX = "1.39.5"
-# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders): 760 and 197 mapped
-# since matrices travel as rows of sockets (all 49 matrix nodedefs) and hextiledimage/hextilednormalmap map;
+# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders): 768 and 198 mapped
+# since string and filename values resolve at plan time (imp/strings.py: constant, dot, geompropvalueuniform and
+# UsdPrimvarReader string/filename); 760 and 197 since matrices travel as rows of sockets (all 49 matrix nodedefs)
+# and hextiledimage/hextilednormalmap map;
 # 708 and 190 since the 4th channel's companion sockets; 627 and 178 since the noise family; 587 and 166 before.
 # Raise these as mapping families land; never lower them.
-MIN_MAPPED_NODEDEFS = 760
-MIN_MAPPED_CATEGORIES = 197
+MIN_MAPPED_NODEDEFS = 768
+MIN_MAPPED_CATEGORIES = 198
 MIN_NODEDEF_COVERAGE = 0.97
 MIN_CATEGORY_COVERAGE = 0.95
 

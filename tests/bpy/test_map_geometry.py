@@ -351,10 +351,10 @@ def test_usdprimvarreader_expands_to_attribute(out_type):
     assert_close(r.pixel(1, 1)[:3], _attr_value(name))
 
 
-def test_geompropvalueuniform_is_a_placeholder():
+def test_geompropvalueuniform_string_reads_its_default():
     doc = graph_doc([node_xml("geompropvalueuniform", "n", "string", {"geomprop": ("string", "x")})], "string")
     report, _ = import_text(doc)
-    assert [u["category"] for u in report.unsupported] == ["geompropvalueuniform"]
+    assert report.unsupported == [] and any("string geometric property" in line for line in report.info)
 
 
 # -- bump, blur, heighttonormal -----------------------------------------------------------------------------------

@@ -156,7 +156,8 @@ def register_family() -> None:
         Entry("geomcolor", _geomcolor, family="geometry", doc="Color Attribute node (active render attribute)"),
         Entry("geompropvalue", _geompropvalue, family="geometry", doc="Attribute node named by `geomprop`"),
         Entry("geompropvalueuniform", _none, family="geometry",
-              doc="unsupported: string/filename outputs can't be Blender sockets"),
+              doc="string/filename: its default, planned by imp/strings.py (Blender has no per-object string "
+                  "lookup)"),
         Entry("bump", _bump, family="geometry", doc="Blender Bump node (approximate)"),
         Entry("UsdPrimvarReader", _none, family="geometry", doc="library nodegraph over geompropvalue"),
         Entry("viewdirection", _viewdirection, family="geometry", doc="-Geometry Incoming -> Vector Transform"),
