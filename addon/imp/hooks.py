@@ -446,8 +446,13 @@ def _transform_spaces(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx:
         if space is None and text:
             ctx.warn(f"{plan_node.name}: unknown {port} '{text}'; the vector is passed through")
         spaces.append(space)
-    if None not in spaces:
+    if None not in spaces and spaces[0] != spaces[1]:
         node.convert_from, node.convert_to = spaces
+    else:
+        # From a space to itself Eevee still normalizes a normal (measured: (0.3, 0.2, 0.1) reads (0.80, 0.53,
+        # 0.27)), Cycles keeps it; as a vector both pass it through. (Muting passes a linked input through in
+        # both, but gives 0 for an unlinked one in Cycles.)
+        node.vector_type = "VECTOR"
 
 
 Hook = Callable[[bpy.types.Node, NodePlan, ImportContext], None]
