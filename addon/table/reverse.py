@@ -317,6 +317,14 @@ def principled_expansion(node: GNode, library: Library, surface: str = "open_pbr
             feed = part(key, fallback=values.get(names[0]))
         for name in names:
             inputs[name] = feed
+        if socket == "Base Color":
+            # The import gives Principled the transmission tint squared (surfaces._lobe_color): its root here
+            parts.append(Part("to_transmission_color", "ND_power_color3FA", {"in1": feed, "in2": val(0.5)}))
+            inputs["transmission_color"] = part("to_transmission_color", fallback=values.get("transmission_color"))
+            coat = node.input("Coat Weight")
+            if category == "open_pbr_surface" and (linked(node, "Coat Weight") or (coat is not None and coat.value)):
+                warnings.append("Principled Base Color is linked under a coat: OpenPBR darkens its base there, "
+                                "which the export undoes for a value only (the link is written as it is)")
         if socket == "Thin Film Thickness" and category == "open_pbr_surface":
             inputs["thin_film_weight"] = val(1.0)
         if socket in ("Anisotropic", "Coat Weight") and not linked(node, "Roughness") and category == \

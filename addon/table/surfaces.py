@@ -27,6 +27,14 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from .openpbr_coat import (  # the coat conversions live there; surfaces re-exports them with the others
+    openpbr_base_darkening,
+    openpbr_base_ior,
+    openpbr_coat_roughening,
+    openpbr_coat_unroughening,
+    openpbr_specular_ior,
+    openpbr_undarkened,
+)
 from .surface_exprs import (  # noqa: F401  (re-exported: the conversions' vocabulary)
     LUMA_REC709,
     E,
@@ -142,24 +150,6 @@ def blender_roughness_to_openpbr(r_b: float, b: float) -> tuple[float, float]:
     return r_b / (2.0 * inv / (1.0 + inv * inv)) ** 0.25, a
 
 
-def openpbr_coat_roughening(spec_r: Scalar, coat_r: Scalar, coat_w: Scalar) -> Scalar:
-    """The base roughness OpenPBR's graph uses under a coat: mix(r, min(1, 2·rc⁴ + r⁴)^¼, coat_weight)."""
-    if isinstance(spec_r, Expr) or isinstance(coat_r, Expr):
-        return lerp(spec_r, minimum(1.0, 2.0 * E(coat_r) ** 4.0 + E(spec_r) ** 4.0) ** 0.25, coat_w)
-    rough = min(1.0, 2.0 * coat_r**4 + spec_r**4) ** 0.25
-    return (1.0 - coat_w) * spec_r + coat_w * rough
-
-
-def openpbr_coat_unroughening(effective: float, coat_r: float, coat_w: float) -> float:
-    """Inverse of openpbr_coat_roughening in spec_r (monotonic): bisection, 1e-9. Defined for effective >=
-    coat_w·2^¼·coat_r, the roughness a coat alone gives; below that it returns 0."""
-    lo, hi = 0.0, 1.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if openpbr_coat_roughening(mid, coat_r, coat_w) < effective else (lo, mid)
-    return 0.5 * (lo + hi)
-
-
 CHIANG_SQRT_PI_8 = math.sqrt(math.pi / 8.0)  # Cycles scales the azimuthal logistic s by it; MaterialX doesn't
 
 
@@ -235,8 +225,21 @@ class SurfaceModel:
 
 def _lobe_color(diffuse: ExprLike, sss: ExprLike, sss_w: ExprLike, trans: ExprLike, trans_w: ExprLike,
                 metal: ExprLike, metal_w: ExprLike) -> Expr:
-    """Principled's one Base Color for the stacked lobes, blended by the lobe weights (exact at 0 and 1)."""
-    return lerp(lerp(lerp(diffuse, sss, sss_w), trans, trans_w), metal, metal_w)
+    """Principled's one Base Color for the stacked lobes, blended by the lobe weights (exact at 0 and 1).
+
+    The transmission tint enters squared: MaterialX's dielectric_bsdf tints at every interface a ray crosses,
+    Principled by sqrt(Base Color) at each (Base Color once through a solid). Measured on a rough standard_surface
+    glass tinted (1, 1, 0.828): Cycles' OSL dielectric_bsdf with transmission tint sqrt(tint) renders what
+    Principled renders with Base Color = tint (164 dB; 38.5 dB with the tint itself)."""
+    trans = E(trans)
+    return lerp(lerp(lerp(diffuse, sss, sss_w), trans * trans, trans_w), metal, metal_w)
+
+
+def _root_of_squared_tint(colour: float, weight: float) -> float:
+    """c with lerp(c, c², weight) = colour, c >= 0 (the inverse of one shared colour through _lobe_color)."""
+    w = min(max(weight, 0.0), 1.0)
+    root = math.sqrt((1.0 - w) ** 2 + 4.0 * w * max(colour, 0.0))
+    return 2.0 * max(colour, 0.0) / ((1.0 - w) + root) if root > 0.0 else 0.0
 
 
 def _grey(v: float) -> tuple[float, float, float]:
@@ -296,7 +299,8 @@ def _ss_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
         "specular_roughness": p["Roughness"], "specular_IOR": p["IOR"],
         "specular_anisotropy": blender_anisotropy_to_mx(p["Anisotropic"]),
         "specular_rotation": p["Anisotropic Rotation"],
-        "transmission": p["Transmission Weight"], "transmission_color": bc, "transmission_extra_roughness": 0.0,
+        "transmission": p["Transmission Weight"], "transmission_extra_roughness": 0.0,
+        "transmission_color": tuple(math.sqrt(max(c, 0.0)) for c in bc),  # squared by _lobe_color
         "subsurface": p["Subsurface Weight"], "subsurface_color": bc,
         "subsurface_radius": _rgb(p["Subsurface Radius"]), "subsurface_scale": p["Subsurface Scale"],
         "subsurface_anisotropy": p["Subsurface Anisotropy"],
@@ -315,13 +319,14 @@ _op_rough, _op_aniso = openpbr_roughness_to_blender(
     openpbr_coat_roughening(I("specular_roughness"), I("coat_roughness"), I("coat_weight")),
     I("specular_roughness_anisotropy"))
 _OP_TARGETS = {
+    # Under a coat the graph darkens the whole base and gives it the IOR relative to the coat (openpbr_coat.py).
     "Base Color": _lobe_color(_op_base, I("subsurface_color"), I("subsurface_weight"), I("transmission_color"),
-                              I("transmission_weight"), _op_base, I("base_metalness")),
+                              I("transmission_weight"), _op_base, I("base_metalness")) * openpbr_base_darkening(),
     "Metallic": I("base_metalness"),
     "Diffuse Roughness": I("base_diffuse_roughness"),
     "Roughness": _op_rough,
     "Anisotropic": _op_aniso,
-    "IOR": I("specular_ior"),
+    "IOR": openpbr_base_ior(),
     "Specular IOR Level": 0.5 * I("specular_weight"),
     "Specular Tint": I("specular_color"),
     "Transmission Weight": I("transmission_weight"),
@@ -353,15 +358,20 @@ _OP_TARGETS = {
 
 
 def _op_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
-    bc = _rgb(p["Base Color"])
+    # One colour for every lobe, so the graph's base albedo estimate is base_color times this scale; the coat's
+    # darkening (coat_darkening left at its default, 1) is undone per channel.
+    albedo_scale = 1.0 - p["Metallic"] + p["Metallic"] * 2.0 * p["Specular IOR Level"]
+    bc = tuple(openpbr_undarkened(c, p["Coat IOR"], p["Coat Weight"], albedo_scale) for c in _rgb(p["Base Color"]))
     r_eff, aniso = blender_roughness_to_openpbr(p["Roughness"], p["Anisotropic"])
     return {
         "base_weight": 1.0, "base_color": bc, "base_metalness": p["Metallic"],
         "base_diffuse_roughness": p["Diffuse Roughness"],
         "specular_roughness": openpbr_coat_unroughening(r_eff, p["Coat Roughness"], p["Coat Weight"]),
-        "specular_roughness_anisotropy": aniso, "specular_ior": p["IOR"],
+        "specular_roughness_anisotropy": aniso,
+        "specular_ior": openpbr_specular_ior(p["IOR"], p["Coat IOR"], p["Coat Weight"]),
         "specular_weight": 2.0 * p["Specular IOR Level"], "specular_color": _rgb(p["Specular Tint"]),
-        "transmission_weight": p["Transmission Weight"], "transmission_color": bc,
+        "transmission_weight": p["Transmission Weight"],
+        "transmission_color": tuple(math.sqrt(max(c, 0.0)) for c in bc),  # squared by _lobe_color
         "subsurface_weight": p["Subsurface Weight"], "subsurface_color": bc,
         "subsurface_radius_scale": _rgb(p["Subsurface Radius"]), "subsurface_radius": p["Subsurface Scale"],
         "subsurface_scatter_anisotropy": p["Subsurface Anisotropy"],
@@ -382,7 +392,9 @@ def _op_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
 # gltf_pbr (glTF 2.0 metallic-roughness + KHR extensions; bxdf/gltf_pbr.mtlx) ---------------------------------
 _gl_sheen_max = max3(I("sheen_color"))
 _GL_TARGETS = {
-    "Base Color": I("base_color"),
+    # The graph's transmission is tinted by base_color (squared for Principled: see _lobe_color).
+    "Base Color": _lobe_color(I("base_color"), I("base_color"), 0.0, I("base_color"), I("transmission"),
+                              I("base_color"), I("metallic")),
     "Metallic": I("metallic"),
     "Roughness": I("roughness"),
     "IOR": I("ior"),
@@ -411,8 +423,10 @@ _GL_TARGETS = {
 
 def _gl_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     tint = _rgb(p["Sheen Tint"])
+    squared = (1.0 - p["Metallic"]) * p["Transmission Weight"]  # how much of Base Color is base_color²
     return {
-        "base_color": _rgb(p["Base Color"]), "metallic": p["Metallic"], "roughness": p["Roughness"],
+        "base_color": tuple(_root_of_squared_tint(c, squared) for c in _rgb(p["Base Color"])),
+        "metallic": p["Metallic"], "roughness": p["Roughness"],
         "ior": p["IOR"], "specular": 2.0 * p["Specular IOR Level"], "specular_color": _rgb(p["Specular Tint"]),
         "transmission": p["Transmission Weight"],
         "alpha_mode": 2 if p["Alpha"] < 1.0 else 0, "alpha": p["Alpha"], "alpha_cutoff": 0.5,
@@ -530,11 +544,12 @@ MODELS: dict[str, SurfaceModel] = {
         "open_pbr_surface", _OP_TARGETS, _op_inverse,
         dropped={"transmission_depth": "no interior volume", "transmission_scatter": "no interior volume",
                  "transmission_scatter_anisotropy": "no interior volume",
-                 "coat_roughness_anisotropy": "isotropic coat", "coat_darkening": "Cycles always darkens",
+                 "coat_roughness_anisotropy": "isotropic coat",
                  "geometry_coat_tangent": "isotropic coat"},
         approximations=(*_COMMON, "thin film is on or off (thin_film_weight >= 0.5)",
                         "metal F82 tint is specular_color (not times specular_weight)",
-                        "anisotropy exact up to 0.9"),
+                        "the coat's darkening of the base is applied through Base Color (the graph also darkens "
+                        "the base's specular reflection)", "anisotropy exact up to 0.9"),
         source="OpenPBR Surface 1.1; MaterialX bxdf/open_pbr_surface.mtlx"),
     "gltf_pbr": SurfaceModel(
         "gltf_pbr", _GL_TARGETS, _gl_inverse,

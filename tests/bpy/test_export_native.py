@@ -204,9 +204,10 @@ def build_materials(groups):
     mid2 = _new(t, "ShaderNodeGroup", "mid2")
     mid2.node_tree = groups["mid"]
     bsdf = _new(t, "ShaderNodeBsdfPrincipled", "Principled")
-    # The exact domain of the conversions: no coat, no anisotropy, Specular IOR Level 0.5, one Base Color.
+    # The exact domain of the conversions: no coat, no anisotropy, Specular IOR Level 0.5, one Base Color. Some
+    # transmission: its tint is the linked Base Color's root in MaterialX (squared again on import).
     for ident, value in {"Metallic": 0.2, "IOR": 1.45, "Specular Tint": (0.9, 0.95, 1.0, 1.0),
-                         "Emission Strength": 0.5, "Diffuse Roughness": 0.3}.items():
+                         "Emission Strength": 0.5, "Diffuse Roughness": 0.3, "Transmission Weight": 0.4}.items():
         _in(bsdf, ident).default_value = value
     rough = _new(t, "ShaderNodeMath", "rough", operation="MULTIPLY")
     _in(rough, "Value_001").default_value = 0.8

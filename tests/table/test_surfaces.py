@@ -119,7 +119,9 @@ def _principled_sample(rng: random.Random, model: str) -> dict:
         p["Thin Wall"] = rng.random() < 0.5
     if model == "open_pbr_surface":  # a coat always roughens OpenPBR's base: keep above that floor
         p.update({"Coat Roughness": u(0.0, 0.2), "Roughness": u(0.3, 0.8), "Anisotropic": u(0.0, 0.5),
-                  "Transmission Dispersion Scale": u(), "Transmission Dispersion Abbe Number": u(9.0, 91.0)})
+                  "Transmission Dispersion Scale": u(), "Transmission Dispersion Abbe Number": u(9.0, 91.0),
+                  # under a partial coat some base IORs come from no specular IOR; one at or below is reachable
+                  "Coat IOR": u(1.0, p["IOR"])})
     if model == "gltf_pbr":
         tint = list(rgb())
         tint[rng.randrange(3)] = 1.0  # the inverse folds the weight into sheen_color: tint's max is 1
