@@ -14,12 +14,22 @@ material, and of a small Principled material against Blender's own C++ MaterialX
    faster one is the baseline). Alternating runs, medians. Ratio ours / Blender (goal <= 1.0x), and the load
    average the runs shared.
 
+   What each side does (not the same work: the ratio is of these, as a user gets them). Blender's: the
+   operator, evaluating the selected object, a USD stage with its mesh, the material and its MaterialX network
+   (groups flattened, constants folded, the Color Ramp dropped: a handful of shader prims), written to a
+   temporary file renamed over the target. Ours: the library's freshness check (stats of its definition files),
+   gather (bpy), the natives pass (every node expanded: the noise's octaves, the Ease ramp as polynomial pieces
+   within 2e-6), unmap, the document text, and the atomic write (a temporary file, fsync, rename). Printed beside
+   the times: the nodes each side writes, and our atomic write of the same bytes alone (its fsync is most of it
+   on a slow disk; the USD writer doesn't fsync).
+
 Usage: python bench/export.py [--nodes 5000] [--per-graph 100] [--depth 5] [--repeat 3] [--repeat-small 25]
 """
 
 from __future__ import annotations
 
 import os
+import re
 import statistics
 import tempfile
 from pathlib import Path
@@ -129,6 +139,13 @@ def one_triangle(mat):
     return obj
 
 
+def count_nodes(mtlx: Path, usda: Path) -> tuple[int, int]:
+    """Nodes written: ours (elements other than ports, graphs and the document), Blender's (Shader prims)."""
+    ours = re.findall(r"<(\w+)[\s>]", mtlx.read_text())
+    skip = {"materialx", "nodegraph", "input", "output"}
+    return sum(tag not in skip for tag in ours), len(re.findall(r"^\s*def Shader ", usda.read_text(), re.M))
+
+
 def main() -> int:
     parser = arguments(__doc__, repeat_help="runs of the nested export")
     parser.add_argument("--repeat-small", type=int, default=25, help="runs of each small-material export")
@@ -140,6 +157,7 @@ def main() -> int:
     from mtlx_bridge.addon.exp.pipeline import export_materialx
     from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.mtlx_core.library import load_library
+    from mtlx_bridge.mtlx_core.write import write_bytes_atomic
 
     load_library()  # cached on disk and in memory, as for every export after the first
     tmp = Path(tempfile.mkdtemp(prefix="mtlx_bench_export_"))
@@ -174,18 +192,24 @@ def main() -> int:
            "export_textures_mode": "KEEP", "export_lights": False, "export_cameras": False,
            "export_animation": False}
     report = export_materialx(tmp / "nested_group_check.mtlx", [small])
-    ours, blender = [], {"usda": [], "usdc": []}
+    bpy.ops.wm.usd_export(filepath=str(tmp / "nested_group_check.usda"), **usd)
+    written = (tmp / "nested_group_check.mtlx").read_bytes()
+    ours, blender, writes = [], {"usda": [], "usdc": []}, []
     for i in range(args.repeat_small):  # alternating, so every exporter sees the same machine load
         ours.append(timed(lambda i=i: export_materialx(tmp / f"small{i}.mtlx", [small])))
         for ext, times in blender.items():
             times.append(timed(lambda ext=ext, i=i: bpy.ops.wm.usd_export(filepath=str(tmp / f"small{i}.{ext}"),
                                                                             **usd)))
+        writes.append(timed(lambda i=i: write_bytes_atomic(written, tmp / f"write{i}.mtlx")))
     base_ext = min(blender, key=lambda e: statistics.median(blender[e]))
     med_ours, med_blender = statistics.median(ours), statistics.median(blender[base_ext])
     print(f"nested-group material (Noise -> Color Ramp -> Mix Multiply, Bump, in a group in a group; Principled), "
           f"median of {args.repeat_small}; ours: {len(report.unsupported)} unsupported, {len(report.warnings)} "
           "warnings")
-    print(f"  ours (export_materialx): {med_ours * 1e3:8.2f} ms   best {min(ours) * 1e3:.2f}")
+    nodes_ours, nodes_blender = count_nodes(tmp / "nested_group_check.mtlx", tmp / "nested_group_check.usda")
+    print(f"  nodes written: ours {nodes_ours}, Blender's {nodes_blender} shader prims")
+    print(f"  ours (export_materialx): {med_ours * 1e3:8.2f} ms   best {min(ours) * 1e3:.2f}   its atomic write "
+          f"of the same bytes alone: {statistics.median(writes) * 1e3:.2f} ms")
     for ext, times in blender.items():
         print(f"  Blender usd_export .{ext} + MaterialX: {statistics.median(times) * 1e3:8.2f} ms   "
               f"best {min(times) * 1e3:.2f}")

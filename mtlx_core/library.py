@@ -295,7 +295,7 @@ _memory_cache: dict[tuple, Library] = {}
 def load_library(search_paths: Sequence[str | os.PathLike] = (), use_disk_cache: bool = True) -> Library:
     """Load (or fetch from cache) the definitions found on the search path."""
     files = library_files(search_paths)
-    stamp = tuple((str(p), p.stat().st_size, p.stat().st_mtime_ns) for p in files)
+    stamp = tuple((str(p), (st := p.stat()).st_size, st.st_mtime_ns) for p in files)
     if stamp in _memory_cache:
         return _memory_cache[stamp]
     lib = _load_from_disk_cache(stamp) if use_disk_cache else None

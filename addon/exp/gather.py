@@ -75,16 +75,21 @@ def _lut(node) -> dict | None:
     return {"samples": samples, "min_x": lo, "max_x": hi, "extrapolate": mapping.extend == "EXTRAPOLATED"}
 
 
+# Which selecting props each node class has, per set of props, kept for the process: an RNA hasattr for each
+# of the ~50 props of every node type was a tenth of a small export even once per gather. A class's RNA
+# properties are fixed while it is registered; a class registered again is a new key.
+_HAS: dict[tuple[str, ...], dict[type, list[str]]] = {}
+
+
 def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: Iterable[str],
-                 has: dict[str, list[str]] | None = None) -> GNode:
-    """One node's record. ``has``: the props each node type has, filled as nodes are met (an RNA hasattr for
-    each of the ~50 selecting props of every node was a tenth of a small export)."""
+                 has: dict[type, list[str]] | None = None) -> GNode:
+    """One node's record. ``has``: the props each node class has, filled as nodes are met."""
     g = GNode(node.name, node.bl_idname, node.label, (float(node.location[0]), float(node.location[1])))
-    own = has.get(node.bl_idname) if has is not None else None
+    own = has.get(type(node)) if has is not None else None
     if own is None:
         own = [prop for prop in props if hasattr(node, prop)]
         if has is not None:
-            has[node.bl_idname] = own
+            has[type(node)] = own
     for prop in own:
         value = getattr(node, prop)
         g.props[prop] = value if isinstance(value, (str, bool, int, float)) else getattr(value, "name", value)
@@ -120,10 +125,10 @@ def _gather_node(node, into: dict[int, list], out_of: dict[int, list], props: It
 
 
 def gather_tree(tree, name: str, kind: str, custom: Record, props: Collection[str] | None = None,
-                has: dict[str, list[str]] | None = None) -> tuple[GTree, list]:
+                has: dict[type, list[str]] | None = None) -> tuple[GTree, list]:
     """One tree; returns it and the node groups it instances (to gather next). ``props``: the RNA properties to
-    record (by default ``default_props()``); ``has``: which of them each node type has, shared by the trees of
-    one gather (an RNA type's properties are the same for every node of it)."""
+    record (by default ``default_props()``); ``has``: which of them each node class has (``_HAS``: an RNA
+    type's properties are the same for every node of it)."""
     props = sorted(default_props() if props is None else props)
     gt = GTree(name, kind, custom)
     if kind == "group":
@@ -143,7 +148,7 @@ def gather_tree(tree, name: str, kind: str, custom: Record, props: Collection[st
     for links in into.values():
         links.sort(key=lambda lk: lk.multi_input_sort_id, reverse=True)
     children = []
-    has = {} if has is None else has
+    has = _HAS.setdefault(tuple(props), {}) if has is None else has
     for node in tree.nodes:
         gt.nodes.append(_gather_node(node, into, out_of, props, has))
         if node.bl_idname == "ShaderNodeGroup" and node.node_tree is not None:
@@ -159,7 +164,7 @@ def gather(materials=(), groups=(), props: Collection[str] | None = None) -> Tre
     _colour_conversion()
     out: Trees = {}
     work: list = []
-    has: dict[str, list[str]] = {}
+    has = _HAS.setdefault(tuple(props), {})
     for mat in materials:
         if mat.node_tree is None:
             continue

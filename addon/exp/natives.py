@@ -256,9 +256,10 @@ def _synthesize(p: Part, names: dict[str, str], node: GNode, library: Library, t
     ins, outs = ports_of(nd)
     sockets: dict[str, GSocket] = {}
     for iname, feed in p.inputs.items():
-        if feed.kind == "socket" and node.input(feed.ref) is not None:
-            sockets[iname] = replace(node.input(feed.ref), identifier=iname, name=iname,
-                                     links=list(node.input(feed.ref).links))
+        if feed.kind == "socket":
+            held = node.input(feed.ref)
+            if held is not None:
+                sockets[iname] = replace(held, identifier=iname, name=iname, links=list(held.links))
         elif feed.kind == "part":
             kind = _KIND_OF_TYPE.get(ins.get(iname, ""), "SHADER")
             sockets[iname] = GSocket(iname, iname, kind, None, True, [(names[feed.ref], feed.output)], kind)

@@ -44,11 +44,18 @@ class GNode:
     # The table Cycles bakes from a Color Ramp or a curves node (gather._lut): table/reverse_color.py reads it.
     lut: dict | None = None
 
+    # Plain loops: these run for every port and link of an export, and a generator costs twice as much.
     def input(self, identifier: str) -> GSocket | None:
-        return next((s for s in self.inputs if s.identifier == identifier), None)
+        for s in self.inputs:
+            if s.identifier == identifier:
+                return s
+        return None
 
     def output(self, identifier: str) -> GSocket | None:
-        return next((s for s in self.outputs if s.identifier == identifier), None)
+        for s in self.outputs:
+            if s.identifier == identifier:
+                return s
+        return None
 
 
 @dataclass
@@ -69,7 +76,10 @@ class GTree:
     nodes: list[GNode] = field(default_factory=list)
 
     def node(self, name: str) -> GNode | None:
-        return next((n for n in self.nodes if n.name == name), None)
+        for n in self.nodes:
+            if n.name == name:
+                return n
+        return None
 
     def inputs(self) -> list[GInterfaceSocket]:
         return [s for s in self.interface if s.in_out == "INPUT"]

@@ -8,7 +8,8 @@ node has several outputs).
 What came from MaterialX carries its element's attributes and the layout of its children (``mtlx_attrs``,
 ``mtlx_children``, see plan.element_props): it is written back in that order with Blender's current links and
 values on top, so an unedited import exports the document it came from and an edited one exports the edit. A
-value that still equals what was read keeps the spelling it was read with; one the import converted into the
+value that still equals what was read keeps the spelling it was read with (unmap_attrs.py: a port's connection
+and value attributes; unmap_matrix.py: matrix ports); one the import converted into the
 working colour space or target unit keeps its ``colorspace``/``unit`` and goes back into that space or unit
 (imp/convert.py), so it is never converted twice. Nodes the importer generated (a constant feeding a negative
 colour, a geometric node feeding a default) fold back into the value or the unset input they stand for. Blender
@@ -22,18 +23,19 @@ import json
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import TypeVar
 
 from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import Library
-from ...mtlx_core.model import Comment, Element, NodeDef, make_element
+from ...mtlx_core.model import Comment, Element, make_element
 from ...mtlx_core.read import read_string
-from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, format_value, parse_value, values_equal
+from ...mtlx_core.values import CLOSURE_TYPES
 from ..context import VIA_OUTPUTS
 from ..imp.convert import managed_records, restore_value
 from ..imp.plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from ..imp.plan import LOCATION_SCALE
-from ..table.recipe import port_types, recipe_for
+from ..table.recipe import ports_of, recipe_for
 from ..table.types import (
     FOUR_CHANNEL_TYPES,
     companion,
@@ -45,9 +47,9 @@ from ..table.types import (
 )
 from . import unmap_matrix
 from .records import GInterfaceSocket, GNode, GSocket, GTree, Record, SocketValue, Trees
+from .unmap_attrs import drop_links, is_zero, keep_number, replace_connection, set_value
 
 GROUP_IN, GROUP_OUT, REROUTE = "NodeGroupInput", "NodeGroupOutput", "NodeReroute"
-_CONNECTION = ("nodename", "nodegraph", "output", "interfacename", "value")
 _INVALID_NAME_RE = re.compile(r"[^A-Za-z0-9_]")
 _IGNORED = frozenset({GROUP_IN, GROUP_OUT, REROUTE, "NodeFrame"})
 _T = TypeVar("_T")
@@ -91,27 +93,25 @@ def _json(raw: str | None, default: _T) -> list | _T:
     return parsed
 
 
-_PORTS: dict[int, tuple[NodeDef, tuple[dict[str, str], dict[str, str]]]] = {}
-
-
-def ports_of(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
-    """recipe.port_types, kept per nodedef (the library is kept per process: every node of every export asks for
-    its nodedef's ports). Read only."""
-    hit = _PORTS.get(id(nd))
-    if hit is None or hit[0] is not nd:
-        hit = _PORTS[id(nd)] = (nd, port_types(nd))  # holding the nodedef keeps its id from being reused
-    return hit[1]
+_NAMES: dict[tuple[str, str], str] = {}  # (mtlx_attrs text, Blender name) -> MaterialX name
 
 
 def mtlx_name(node: GNode) -> str:
     """The MaterialX name of a node: what it was read as (Blender may have cut or suffixed it), else its Blender
-    name made valid (MaterialX names hold letters, digits and underscores: "Vector Math.001" -> Vector_Math_001)."""
-    stored = dict(_json(node.custom.get("mtlx_attrs"), [])).get("name") if node.custom else None
-    if stored and node.name.startswith(stored[:63]):
-        return stored
-    return valid_name(node.name)
+    name made valid (MaterialX names hold letters, digits and underscores: "Vector Math.001" -> Vector_Math_001).
+    Kept by record text and name: each link asks for the name of the node it comes from."""
+    raw = node.custom.get("mtlx_attrs") if node.custom else None
+    key = (raw or "", node.name)
+    name = _NAMES.get(key)
+    if name is None:
+        if len(_NAMES) >= _PARSED_MAX:
+            _NAMES.clear()
+        stored = dict(_json(raw, [])).get("name")
+        name = _NAMES[key] = stored if stored and node.name.startswith(stored[:63]) else valid_name(node.name)
+    return name
 
 
+@lru_cache(maxsize=_PARSED_MAX)  # every name the natives pass makes unique goes through it
 def valid_name(text: str) -> str:
     """Text made a MaterialX name: letters, digits and underscores, not starting with a digit."""
     name = _INVALID_NAME_RE.sub("_", text)
@@ -231,14 +231,14 @@ class Unmapper:
                 held = instance.input(fourth.identifier) if instance is not None else None
                 value = _with_fourth(value, held.value if held is not None else fourth.default)
             if link is not None and outer is not None:
-                _replace_connection(attrs, self.connection(outer, link, attrs["type"]))
+                replace_connection(attrs, self.connection(outer, link, attrs["type"]))
             elif is_matrix(attrs["type"]):  # its value from its rows (unmap_matrix.py)
-                _drop_links(attrs)
+                drop_links(attrs)
                 unmap_matrix.interface_value(attrs, tree, instance)
             else:
-                _drop_links(attrs)
+                drop_links(attrs)
                 # An input read without a value has its type's zero in Blender: leave it unset again.
-                if "value" in attrs or not _is_zero(value):
+                if "value" in attrs or not is_zero(value):
                     self._write_value(attrs, attrs["type"], value, managed_records(tree.custom).get(attrs["name"]),
                                       f"{tree.name}/{attrs['name']}")
         make_element("input", {}, graph).attrs = attrs
@@ -256,9 +256,9 @@ class Unmapper:
             attrs.setdefault("type", _interface_type(sock, tree.output_named(companion(sock.name))))
             gs = out_node.input(sock.identifier) if out_node is not None else None
             if gs is not None and gs.links:
-                _replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]))
+                replace_connection(attrs, self.connection(tree, gs.links[0], attrs["type"]))
             elif not self.kept(tree, GROUP_OUTPUT_KEY, attrs.get("name", "")):
-                _replace_connection(attrs, {})
+                replace_connection(attrs, {})
         make_element("output", {}, graph).attrs = attrs
 
     # -- nodes ------------------------------------------------------------------------------------------------
@@ -273,8 +273,8 @@ class Unmapper:
         attrs = dict(original) or {"name": node.name}
         attrs["name"] = mtlx_name(node)
         if "xpos" in attrs and "ypos" in attrs:
-            attrs["xpos"] = _keep_number(attrs["xpos"], node.location[0] / LOCATION_SCALE)
-            attrs["ypos"] = _keep_number(attrs["ypos"], -node.location[1] / LOCATION_SCALE)
+            attrs["xpos"] = keep_number(attrs["xpos"], node.location[0] / LOCATION_SCALE)
+            attrs["ypos"] = keep_number(attrs["ypos"], -node.location[1] / LOCATION_SCALE)
         el = make_element(record["mtlx_category"], {}, parent)
         el.attrs = attrs
         ports = self._ports(node, record)
@@ -291,9 +291,11 @@ class Unmapper:
                 _restore(kind, payload, el)
         # Inputs Blender linked or changed that the document didn't set.
         for name, ident in ports.inputs.items():
+            if name in written:
+                continue
             gs = node.input(ident)
             mtype = ports.types.get(name)
-            if name in written or gs is None or not mtype or not self._changed(tree, node, record, name, mtype, gs):
+            if gs is None or not mtype or not self._changed(tree, node, record, name, mtype, gs):
                 continue
             make_element("input", {}, el).attrs = self._input_attrs(tree, node, ports, {"name": name, "type": mtype})
         return el
@@ -310,7 +312,7 @@ class Unmapper:
         if default is None or default.get("value") is None or gs.value is None or mtype in CLOSURE_TYPES:
             return False
         probe: dict[str, str] = {"value": default.get("value")}
-        _set_value(probe, mtype, self._held(node, self._ports(node, record), name, mtype, gs))
+        set_value(probe, mtype, self._held(node, self._ports(node, record), name, mtype, gs))
         return probe["value"] != default.get("value")
 
     def _ports(self, node: GNode, record: Record) -> _Ports:
@@ -348,7 +350,7 @@ class Unmapper:
         name, mtype = d.get("name", ""), d.get("type", "")
         if is_matrix(mtype):  # carried as rows (unmap_matrix.py)
             return unmap_matrix.input_attrs(node, ports.inputs, d, lambda link: self.connection(tree, link, mtype),
-                                            _replace_connection, self.kept(tree, mtlx_name(node), name))
+                                            replace_connection, self.kept(tree, mtlx_name(node), name))
         if is_property_only(mtype) or name not in ports.inputs:
             return d  # strings, filenames and unmapped inputs: what was read is what Blender holds
         gs = node.input(ports.inputs[name])
@@ -360,9 +362,9 @@ class Unmapper:
             via = dict(_json(node.custom.get(VIA_OUTPUTS), {})).get(name)
             if via and connection in ({"nodename": via[1], "output": via[2]}, {"nodename": via[1]}):
                 connection = {"output": via[0]}  # still the node the document-level output reads: its spelling
-            _replace_connection(d, connection)
+            replace_connection(d, connection)
             return d
-        _drop_links(d)  # if the link was removed in Blender, the socket's value is what remains
+        drop_links(d)  # if the link was removed in Blender, the socket's value is what remains
         self._write_value(d, mtype, self._held(node, ports, name, mtype, gs), managed,
                           f"{tree.name}/{node.name}.{name}")
         return d
@@ -381,7 +383,7 @@ class Unmapper:
         its attribute, the value back in that space or unit: as read while Blender holds what the import gave it,
         else converted back."""
         if managed is None:
-            _set_value(attrs, mtype, value)
+            set_value(attrs, mtype, value)
             return
         try:
             held = from_socket_value(mtype, value)
@@ -427,7 +429,11 @@ class Unmapper:
             return {"nodegraph": mtlx_name(src), "output": out_sock.name if out_sock else src_socket}
         record = src.custom if src.custom.get("mtlx_category") else (self.reverse(src) if self.reverse else None)
         ports = self._ports(src, record or {})
-        output = next((n for n, ident in ports.outputs.items() if ident == src_socket), None)
+        output = None
+        for name, ident in ports.outputs.items():  # a plain loop: this runs for every link
+            if ident == src_socket:
+                output = name
+                break
         if output is not None and is_companion(output):
             # Only the 4th channel of a port (alpha, w): MaterialX connects whole ports, so this needs an extract
             # node the export doesn't invent; the input is left unset.
@@ -435,7 +441,7 @@ class Unmapper:
                              "input is left unset (an extract node with index 3 says it)", f"{tree.name}/{src.name}")
             return {}
         attrs = {"nodename": mtlx_name(src)}
-        if output is not None and sum(not is_companion(n) for n in ports.outputs) > 1:
+        if output is not None and len(ports.outputs) > 1 and sum(not is_companion(n) for n in ports.outputs) > 1:
             attrs["output"] = output
         return attrs
 
@@ -451,56 +457,6 @@ def _restore(kind: str, payload: str, parent: Element) -> None:
             parent.add(child)
 
 
-def _drop_links(attrs: dict[str, str]) -> None:
-    """Remove a port's connection attributes, keeping its value."""
-    for key in _CONNECTION[:4]:
-        attrs.pop(key, None)
-
-
-def _replace_connection(attrs: dict[str, str], connection: dict[str, str]) -> None:
-    """Swap an input's connection for a new one, keeping the attribute order where names survive."""
-    old = dict(attrs)
-    same_target = any(k in connection and connection[k] == old.get(k) for k in ("nodename", "nodegraph"))
-    if same_target and "output" in old and "output" not in connection:
-        connection = {**connection, "output": old["output"]}  # output= on a one-output node is legal: keep it
-    elif same_target and "output" not in old and "output" in connection:
-        # Omitted as it was: the reader resolved it to the target's only output, so it still names the same one.
-        connection = {k: v for k, v in connection.items() if k != "output"}
-    if "nodegraph" in connection and old.get("nodename") == connection["nodegraph"] and "nodegraph" not in old:
-        # MaterialX 1.38 named nodegraphs with nodename=; keep the document's spelling.
-        connection = {("nodename" if k == "nodegraph" else k): v for k, v in connection.items()}
-    # A value the document wrote beside its connection (Houdini writes both; the connection wins) stays while
-    # Blender still links the input: it is the document's, not Blender's.
-    keep_value = bool(connection) and "value" not in connection and "value" in old and any(
-        k in old for k in _CONNECTION[:4])
-    for key in _CONNECTION:
-        if not (keep_value and key == "value"):
-            attrs.pop(key, None)
-    attrs.update(connection)
-    ordered = {k: attrs[k] for k in old if k in attrs}
-    ordered.update({k: v for k, v in attrs.items() if k not in ordered})
-    attrs.clear()
-    attrs.update(ordered)
-
-
-def _set_value(attrs: dict[str, str], mtype: str, value: SocketValue) -> None:
-    """Write a socket value, keeping the original spelling when it still means the same number."""
-    if value is None or not mtype or mtype in CLOSURE_TYPES or is_property_only(mtype):
-        return
-    old = attrs.get("value")
-    try:
-        held = from_socket_value(mtype, value)
-        if mtype in ("color4", "vector4") and len(held) == 3:
-            # A 4-float value in a 3-float socket: its 4th component is the one read (else 1 for alpha, 0).
-            held = (*held, _fourth(mtype, old))
-        text = format_value(mtype, held)
-    except (TypeError, ValueError):
-        return
-    if old is not None and values_equal(mtype, old, text, tolerance=1e-6):
-        return
-    attrs["value"] = text
-
-
 def _interface_type(sock: GInterfaceSocket, fourth: GInterfaceSocket | None) -> str:
     """The MaterialX type of an interface socket the document didn't type: with a companion, the 4-channel one."""
     mtype = interface_type(sock.socket_type) or "float"
@@ -514,26 +470,3 @@ def _with_fourth(value: SocketValue, fourth: SocketValue) -> SocketValue:
     if not isinstance(value, tuple) or isinstance(fourth, (tuple, str)) or fourth is None:
         return value
     return (*value[:3], float(fourth))
-
-
-def _fourth(mtype: str, text: str | None) -> float:
-    try:
-        return float(parse_value(mtype, text)[3]) if text else float(mtype == "color4")
-    except MtlxValueError:
-        return float(mtype == "color4")
-
-
-def _is_zero(value: SocketValue) -> bool:
-    if value is None:
-        return True
-    values = value if isinstance(value, tuple) else (value,)
-    return all(abs(float(v)) < 1e-12 for v in values[:3])
-
-
-def _keep_number(old: str, new: float) -> str:
-    try:
-        if abs(float(old) - new) <= 1e-6 * max(1.0, abs(new)):
-            return old
-    except ValueError:
-        pass
-    return format_value("float", new)

@@ -143,6 +143,18 @@ def port_types(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
     return ins, outs
 
 
+_PORTS: dict[int, tuple[NodeDef, tuple[dict[str, str], dict[str, str]]]] = {}
+
+
+def ports_of(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
+    """port_types, kept per nodedef (the library is kept per process: every node of every export asks for
+    its nodedef's ports). Read only: the dicts are shared."""
+    hit = _PORTS.get(id(nd))
+    if hit is None or hit[0] is not nd:
+        hit = _PORTS[id(nd)] = (nd, port_types(nd))  # holding the nodedef keeps its id from being reused
+    return hit[1]
+
+
 _TABLE: dict[str, Entry] = {}
 # Functions tried before a category's entry: recipes that take every color4/vector4 port as a socket and its
 # companion (families/channel4.py), built from the entries of the 3-channel and float variants.

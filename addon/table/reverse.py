@@ -29,7 +29,7 @@ from ...mtlx_core.values import CLOSURE_TYPES, Value, format_value, parse_value,
 from ..exp.records import GNode, GSocket, GTree, Record, SocketValue
 from . import reverse_color, reverse_textures
 from . import surfaces as sf
-from .recipe import Recipe, port_types
+from .recipe import Recipe, port_types, ports_of
 from .reverse_index import candidates, selecting_props  # noqa: F401  (selecting_props: exp/ imports it here)
 from .reverse_math import MATH_OPS, VECTOR_OPS, math_node, vector_math_node
 from .reverse_nodes import (
@@ -56,7 +56,7 @@ _ROUNDABOUT = frozenset({"inside", "invert", "not", "or", "and", "blur", "dot", 
 
 def _score(node: GNode, nd: NodeDef, recipe: Recipe) -> float:
     """How well a nodedef's port types fit a node's sockets (linked sockets count more)."""
-    ins, outs = port_types(nd)
+    ins, outs = ports_of(nd)
     score = -0.5 if nd.node in _ROUNDABOUT else 0.0
     # Blender's vector sockets carry colours and vectors alike, so what counts is what the links carry: a
     # linked input should take the type it reads, a linked output the type it feeds. Unlinked sockets only
@@ -436,7 +436,7 @@ def record(p: Part, name: str, library: Library, socket_of: SocketOf, outputs: d
     """A node record for one part. ``socket_of(input name, feed) -> (identifier, GSocket) | None`` finds the
     socket holding a socket or part feed; unlinked sockets at the nodedef's default are left unwritten."""
     nd = library.nodedefs[p.nodedef]
-    ins, outs = port_types(nd)
+    ins, outs = ports_of(nd)
     children: list[list] = []  # [kind, [[attribute, value], ...]], as the importer stores mtlx_children
     sockets: dict[str, str] = {}
     for iname, feed in p.inputs.items():
