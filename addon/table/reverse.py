@@ -424,9 +424,17 @@ def expansion(node: GNode, library: Library, surface: str = "open_pbr", tree: GT
     return table_expansion(node, library)
 
 
+_DEFAULTS: dict[tuple[int, str], tuple[NodeDef, str | None]] = {}
+
+
 def _default_text(library: Library, nd: NodeDef, name: str) -> str | None:
-    port = library.nodedef_input(nd, name)
-    return port.get("value") if port is not None else None
+    """An input's default as written in its nodedef (or the one it inherits), kept per nodedef and input: every
+    unlinked socket of every export asks. Holding the nodedef keeps its id from being reused."""
+    hit = _DEFAULTS.get((id(nd), name))
+    if hit is None or hit[0] is not nd:
+        port = library.nodedef_input(nd, name)
+        hit = _DEFAULTS[(id(nd), name)] = (nd, port.get("value") if port is not None else None)
+    return hit[1]
 
 
 SocketOf = Callable[[str, Feed], tuple[str, GSocket] | None]
