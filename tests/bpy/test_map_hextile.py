@@ -153,6 +153,9 @@ def _measure(colours: Path, alphas: Path) -> dict:
 
     _report, result = import_materialx(str(runner.tmp / "hextile_color3.mtlx"), ImportOptions(image_filtering="exact"))
     exact = result.groups["G"]
+    for n in exact.nodes["n"].node_tree.nodes if flip else ():
+        if n.bl_idname == "ShaderNodeTexImage":
+            n.interpolation = "Closest"  # as the default import's lookups were set above
     out["exact_filtering"] = {
         "textures": [(n.image.name if n.image else None, n.extension) for n in exact.nodes["n"].node_tree.nodes
                      if n.bl_idname == "ShaderNodeTexImage"],
