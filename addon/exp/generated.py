@@ -19,6 +19,8 @@ lost with its reason as before.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from .records import GNode, GSocket, GTree, Trees, fresh_name
 
 Space = tuple[tuple[float, float, float], tuple[float, float, float]]  # texture space location, size
@@ -31,10 +33,15 @@ TEXCOORD = "ShaderNodeTexCoord"
 _TEXCOORD_OUTPUTS = ("Generated", "Normal", "UV", "Object", "Camera", "Window", "Reflection")
 
 
-def rewrite_generated(trees: Trees, spaces: dict[str, list[Space]], deformed: list[str] = ()) -> list[str]:
+def rewrite_generated(trees: Trees, spaces_of: Callable[[], tuple[dict[str, list[Space]], list[str]]]
+                      ) -> list[str]:
     """Replace Generated coordinates in ``trees`` by object-space position with the texture space of the trees'
-    materials (gather_spaces.texture_spaces), in place; the warnings (``deformed``'s too when anything was
-    rewritten). Trees with no known space are left as they are."""
+    materials, in place; the warnings. ``spaces_of()`` gives the spaces by material and the deformed-user
+    warnings (gather_spaces.texture_spaces: a walk over the file's objects, so it is asked only when some tree
+    reads Generated). Trees with no known space are left as they are."""
+    if not any(_reads_generated(tree) for tree in trees.values()):
+        return []
+    spaces, deformed = spaces_of()
     warnings: list[str] = []
     rewritten = False
     for key, space_list in _tree_spaces(trees, spaces).items():
@@ -46,7 +53,7 @@ def rewrite_generated(trees: Trees, spaces: dict[str, list[Space]], deformed: li
                             f"for the first (location {_fmt(space_list[0][0])}, size {_fmt(space_list[0][1])})")
         _rewrite(tree, space_list[0])
         rewritten = True
-    return warnings + list(deformed) if rewritten else warnings
+    return warnings + deformed if rewritten else warnings
 
 
 def _tree_spaces(trees: Trees, spaces: dict[str, list[Space]]) -> dict[str, list[Space]]:

@@ -62,7 +62,7 @@ def unmap_trees(ctx: ExportContext, materials: Iterable = (), node_groups: Itera
     materials, node_groups = tuple(materials), tuple(node_groups)
     trees = gather(materials, node_groups, selecting_props(ctx.library))
     # before the bake, which then doesn't take Generated coordinates for inexpressible
-    generated = rewrite_generated(trees, *texture_spaces(materials))
+    generated = rewrite_generated(trees, lambda: texture_spaces(materials))
     if prepare is not None:
         prepare(trees)
     renamed = separate_top_level(trees)
