@@ -22,7 +22,8 @@ whatever moment its thresholds pick):
     the same job. Its validate is slow then (tens of seconds here), so it runs once, between two of ours;
   - without a data library, for reference: PyMaterialX checking only the document's own structure;
 
-* in one process: ``read_file`` against ``lxml.etree.parse`` alone (goal: at most 3x) and PyMaterialX's reader,
+* in one process: ``read_file`` against ``lxml.etree.parse`` alone (goal: at most 3x; with ``--instructions``
+  also as instructions counted by callgrind, which a busy machine does not change) and PyMaterialX's reader,
   ``validate_document`` against PyMaterialX's ``Document.validate``, the library loads, and resolving every port.
   PyMaterialX 1.39.5 does not understand nested nodegraphs, so its validation complains about this document; it
   is timed all the same;
@@ -38,7 +39,9 @@ import argparse
 import gc
 import importlib.util
 import os
+import re
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -303,6 +306,43 @@ def _whole_process(path: Path, runs: int) -> dict[str, list[tuple[float, float]]
     return times
 
 
+# One read in a child process under callgrind, after the imports and a warm-up read of each kind, which a run with
+# "none" makes too: the difference of two runs' totals is the instructions of one read. The results are kept and the
+# process ends with os._exit, so no freeing is counted (as in the timed runs, which free after the clock).
+_READ_ONCE_SCRIPT = """
+import gc, os, sys
+from lxml import etree
+from mtlx_core.read import read_file
+keep = [read_file(sys.argv[2]), etree.parse(sys.argv[2])]
+gc.collect()
+if sys.argv[1] == "ours":
+    keep.append(read_file(sys.argv[2]))
+elif sys.argv[1] == "lxml":
+    keep.append(etree.parse(sys.argv[2]))
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def _instructions(path: Path) -> dict[str, int] | None:
+    """Instructions of one ``read_file`` and of one ``lxml.etree.parse`` (callgrind; None without valgrind).
+    Unlike time, the count does not depend on what else the machine runs."""
+    if shutil.which("valgrind") is None:
+        return None
+    # Byte-compile the modules first: otherwise the first run counted would compile them, and the others not.
+    subprocess.run([sys.executable, "-c", "import lxml.etree, mtlx_core.read"], cwd=ROOT, check=True)
+    totals = {}
+    for mode in ("none", "ours", "lxml"):
+        done = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, "-c",
+                               _READ_ONCE_SCRIPT, mode, str(path)], capture_output=True, text=True, cwd=ROOT,
+                              check=True)
+        match = re.search(r"Collected : (\d+)", done.stderr)
+        if match is None:
+            raise RuntimeError(f"callgrind printed no total: {done.stderr[-500:]}")
+        totals[mode] = int(match.group(1))
+    return {"read_file": totals["ours"] - totals["none"], "lxml.etree.parse": totals["lxml"] - totals["none"]}
+
+
 def _peak_rss(argv: list[str]) -> int:
     done = subprocess.run([sys.executable, "-c", _PEAK_SCRIPT, *argv], capture_output=True, text=True, cwd=ROOT,
                           check=True)
@@ -365,6 +405,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--memory-mb", type=float, default=100.0,
                         help="size of the document for the peak-memory case, in MB (default 100; 0 skips it)")
     parser.add_argument("--keep", metavar="FILE", help="also write the generated document here")
+    parser.add_argument("--instructions", action="store_true",
+                        help="also count the instructions of one read and one lxml parse with callgrind (minutes)")
     args = parser.parse_args(argv)
     if args.nodes < 10 or args.depth < 1 or args.runs < 1 or args.memory_mb < 0:
         parser.error("--nodes must be at least 10, --depth and --runs at least 1, --memory-mb at least 0")
@@ -390,6 +432,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  {issue}", file=sys.stderr)
             return 1
         whole = _whole_process(path, args.runs)
+        counts = _instructions(path) if args.instructions else None
     finally:
         path.unlink(missing_ok=True)
 
@@ -410,6 +453,13 @@ def main(argv: list[str] | None = None) -> int:
     _ratio("validate_document vs mx validate (no library)", inside["validate_document"],
            inside["mx validate (no library)"], None)
     _ratio("load_library vs mx.loadLibraries", inside["load_library"], inside["mx.loadLibraries"], None)
+    if counts is not None:
+        ours, theirs = counts["read_file"], counts["lxml.etree.parse"]
+        verdict = "met" if ours <= 3 * theirs else "NOT met"
+        print(f"{'read_file vs lxml.etree.parse, instructions (callgrind)':58s} {ours / theirs:6.2f}x  "
+              f"({ours / 1e6:.0f}M vs {theirs / 1e6:.0f}M; goal <= 3.00x: {verdict})")
+    elif args.instructions:
+        print("instructions: valgrind is not installed")
 
     if args.memory_mb:
         mem = _memory(args.memory_mb, args.depth)

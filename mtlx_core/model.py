@@ -12,6 +12,8 @@ import contextlib
 import gc
 from collections.abc import Iterator
 
+from .model_compare import first_difference
+
 # Element kinds MaterialX 1.38/1.39 define. Inside a document or a nodegraph, any other tag is a node whose
 # category is the tag.
 NODEGRAPH = "nodegraph"
@@ -246,52 +248,6 @@ class Element:
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.tag} {self.name_path!r}>"
-
-
-def first_difference(a: Element | Comment, b: Element | Comment) -> str | None:
-    """Describe the first structural difference between two trees, or None when they are equal.
-
-    Equality covers tags, attributes (values and order), namespace declarations, text, and children in
-    order, comments included. Source lines and whitespace are not part of a document's meaning.
-    """
-    if isinstance(a, Document) and isinstance(b, Document) and (a.prolog, a.epilog) != (b.prolog, b.epilog):
-        return "comments outside the <materialx> element differ"
-    stack = [(a, b)]
-    while stack:
-        x, y = stack.pop()
-        if isinstance(x, Comment) or isinstance(y, Comment):
-            if x != y:
-                return f"comment differs near {_where(x)}: {_short(x)} vs {_short(y)}"
-            continue
-        if x.tag != y.tag:
-            return f"{_where(x)}: tag {x.tag!r} vs {y.tag!r}"
-        if list(x.attrs.items()) != list(y.attrs.items()):
-            return f"{_where(x)}: attributes {_attr_diff(x.attrs, y.attrs)}"
-        if x.nsdecls != y.nsdecls:
-            return f"{_where(x)}: namespace declarations {x.nsdecls} vs {y.nsdecls}"
-        if (x.text or None) != (y.text or None):
-            return f"{_where(x)}: text {x.text!r} vs {y.text!r}"
-        if len(x.children) != len(y.children):
-            return f"{_where(x)}: {len(x.children)} children vs {len(y.children)}"
-        stack.extend(reversed(list(zip(x.children, y.children, strict=True))))
-    return None
-
-
-def _where(el: Element | Comment) -> str:
-    if isinstance(el, Comment):
-        return el.parent.name_path if el.parent is not None else "<comment>"
-    return el.name_path or el.tag
-
-
-def _short(el: Element | Comment) -> str:
-    return repr(el.text[:40]) if isinstance(el, Comment) else f"<{el.tag}>"
-
-
-def _attr_diff(a: dict[str, str], b: dict[str, str]) -> str:
-    for key in dict.fromkeys([*a, *b]):
-        if a.get(key) != b.get(key):
-            return f"{key}={a.get(key)!r} vs {b.get(key)!r}"
-    return f"order {list(a)} vs {list(b)}"
 
 
 class Port(Element):

@@ -8,7 +8,7 @@ import xml.parsers.expat
 import pytest
 
 from mtlx_core.model import Comment, Element
-from mtlx_core.read_fast import read_plain
+from mtlx_core.read_fast import LIBXML2_MAX_DEPTH, read_plain
 from tests.core.test_read_fast import _everything, _general
 
 BODY = (
@@ -91,3 +91,30 @@ def test_classes_by_parent_match_the_general_reader():
     stray = fast.child("l2").children[0]
     assert [type(c).__name__ for c in stray.children] == ["Node", "Input"]
     assert type(fast.child("l").child("c")).__name__ == "Element"
+
+
+def test_repeated_input_values_are_one_string():
+    # What keeps a large document's peak memory down: an input's name, type and connections, repeated thousands
+    # of times, are one string object each; values are read as written all the same.
+    data = (b'<materialx version="1.39">\n  <nodegraph name="g">\n'
+            + b"".join(b'    <multiply name="m%d" type="color3"><input name="in1" type="color3" interfacename="tint" />'
+                       b'</multiply>\n' % i for i in range(3))
+            + b"  </nodegraph>\n</materialx>\n")
+    inputs = [node.children[0] for node in read_plain(data, "x.mtlx").child("g").children]
+    assert [i.attrs for i in inputs] == [{"name": "in1", "type": "color3", "interfacename": "tint"}] * 3
+    for key in ("name", "type", "interfacename"):
+        assert len({id(i.attrs[key]) for i in inputs}) == 1, key
+
+
+@pytest.mark.parametrize("closed_before", [False, True])
+def test_the_depth_limit_holds_after_closed_siblings_too(closed_before):
+    # The depth is checked only on a start tag that follows no end tag (only those go deeper): a deepest element
+    # after a closed sibling at its level is held to the same limit.
+    def nested(depth: int) -> bytes:
+        sibling = '<nodegraph name="s" />\n' if closed_before else ""
+        return ('<?xml version="1.0"?>\n<materialx version="1.39">\n'
+                + "".join(f'<nodegraph name="g{i}">\n' for i in range(depth - 1)) + sibling
+                + f'<nodegraph name="g{depth - 1}">\n' + "</nodegraph>\n" * depth + "</materialx>\n").encode()
+
+    assert read_plain(nested(LIBXML2_MAX_DEPTH - 1), "deep.mtlx") is not None
+    assert read_plain(nested(LIBXML2_MAX_DEPTH), "deep.mtlx") is None
