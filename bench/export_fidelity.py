@@ -54,8 +54,13 @@ def run(size: int, only: set[str]) -> dict:
     from mtlx_bridge.mtlx_core.write import to_string
 
     t0 = time.perf_counter()
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)  # no startup camera: the instrument's is the scene camera
     group, names = export_cases.case_group(make=build)
     names = [n for n in names if not only or n in only]
+    # The instrument's scene before the export, whose Camera and Window coordinates are written for its camera
+    runner.inst._ensure("PLANE", runner.inst.native_material(group, names[0]))
     path = runner.work / "nodes.mtlx"
     t_export = time.perf_counter()
     report = export_materialx(path, (), [group], ExportOptions())

@@ -1,10 +1,12 @@
 """What export needs from Blender beside the node trees: the texture spaces of the exported materials' users
-(for exp/generated.py, which writes Generated coordinates as object-space position)."""
+(for exp/generated.py, which writes Generated coordinates as object-space position) and the scene camera (for
+exp/camera_coords.py, which writes Camera and Window coordinates through its matrices)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
+from .camera_coords import CameraView, camera_rows, window_rows
 from .generated import Space
 
 
@@ -35,3 +37,33 @@ def texture_spaces(materials: Iterable) -> tuple[dict[str, list[Space]], list[st
     return spaces, warnings
 
 
+
+
+def scene_camera() -> CameraView | None:
+    """The scene camera as it stands (evaluated: constraints and animation at the scene's current frame): the
+    current scene's, or when it has none the camera of the one other scene that has one (a file whose render
+    scene isn't the one open); None when there is no such camera."""
+    import bpy
+
+    scene = bpy.context.scene
+    if scene is None or scene.camera is None:
+        others = [s for s in bpy.data.scenes if s.camera is not None]
+        if len(others) != 1:
+            return None
+        scene = others[0]
+    cam = scene.camera
+    if scene is bpy.context.scene:
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+    else:  # another scene's depsgraph is evaluated only when asked (its objects' matrices are stale till then)
+        scene.view_layers[0].update()
+        depsgraph = scene.view_layers[0].depsgraph
+    evaluated = cam.evaluated_get(depsgraph)
+    view = evaluated.matrix_world.inverted()
+    render = scene.render
+    projection = evaluated.calc_matrix_camera(depsgraph, x=render.resolution_x, y=render.resolution_y,
+                                              scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y)
+    panoramic = getattr(cam.data, "type", "") == "PANO"
+    name = cam.name if scene is bpy.context.scene else f"{cam.name}' of scene '{scene.name}"
+    return CameraView(name, scene.frame_current, (render.resolution_x, render.resolution_y),
+                      camera_rows([list(row) for row in view]),
+                      None if panoramic else window_rows([list(row) for row in projection @ view]))

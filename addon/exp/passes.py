@@ -16,8 +16,9 @@ from dataclasses import dataclass
 from ...mtlx_core.library import load_library
 from ..context import ExportContext
 from ..table.reverse import Memo, reverse_node, selecting_props
+from .camera_coords import attach_camera
 from .gather import gather
-from .gather_spaces import texture_spaces
+from .gather_spaces import scene_camera, texture_spaces
 from .generated import rewrite_generated
 from .natives import NativeExport, expand_natives
 from .records import GNode, Record, Trees
@@ -63,6 +64,7 @@ def unmap_trees(ctx: ExportContext, materials: Iterable = (), node_groups: Itera
     trees = gather(materials, node_groups, selecting_props(ctx.library))
     # before the bake, which then doesn't take Generated coordinates for inexpressible
     generated = rewrite_generated(trees, lambda: texture_spaces(materials))
+    generated += attach_camera(trees, scene_camera)
     if prepare is not None:
         prepare(trees)
     renamed = separate_top_level(trees)

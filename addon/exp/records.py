@@ -35,7 +35,8 @@ class GNode:
     bl_idname: str
     label: str = ""
     location: tuple[float, float] = (0.0, 0.0)
-    props: dict[str, str | bool | int | float] = field(default_factory=dict)  # selecting RNA properties
+    # Selecting RNA properties; export passes add their own (exp/camera_coords.py: the camera's rows)
+    props: dict[str, str | bool | int | float | tuple[float, ...]] = field(default_factory=dict)
     custom: Record = field(default_factory=dict)  # the node's mtlx_* custom properties
     inputs: list[GSocket] = field(default_factory=list)
     outputs: list[GSocket] = field(default_factory=list)

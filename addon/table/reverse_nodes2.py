@@ -5,7 +5,9 @@ MaterialX has no node for is lost (``LOST_OUTPUTS``; exp/natives.py names it in 
 - Texture Coordinate: UV -> texcoord, Object -> position (object), Normal -> normal (object), Reflection ->
   V - 2 (N . V) N of the world view direction and normal (Cycles reflects the incoming direction about the
   shading normal, in world space; front faces, as Fresnel). Generated: lost here; with an object using the
-  exported material, exp/generated.py has already made it position * scale + offset. Camera, Window: lost.
+  exported material, exp/generated.py has already made it position * scale + offset. Camera, Window: with a
+  scene camera, exp/camera_coords.py has given the node that camera's rows (``CAMERA_ROWS``, ``WINDOW_ROWS``
+  props), written as dot products of world position with them (Window divided by w); without one, lost.
 - UV Map -> texcoord (active map) or geompropvalue (named). Color Attribute -> geomcolor or geompropvalue the
   same way, Alpha its 4th channel. Attribute (Geometry type) -> geompropvalue of the output's type, Alpha the
   4th channel of a color4 read; Object, Instancer and View Layer attributes: lost.
@@ -26,6 +28,7 @@ MaterialX has no node for is lost (``LOST_OUTPUTS``; exp/natives.py names it in 
 
 from __future__ import annotations
 
+from ..exp.camera_coords import CAMERA_ROWS, WINDOW_ROWS
 from ..exp.records import GNode
 from .reverse_graph import Graph
 from .reverse_nodes import Expansion, Feed, Part, _one, linked, part, sock, val, value_of
@@ -35,14 +38,16 @@ TANGENT_STRENGTH_BOUND = 1e-2
 PROPS_READ = frozenset({"attribute_type", "attribute_name", "from_instancer", "object", "space", "uv_map",
                         "layer_name"})
 
-_NO_SCREEN = "MaterialX has no camera or screen space"
+_NO_SCREEN = ("MaterialX has no camera or screen space, and the scene has no camera{} whose matrices the export "
+              "could write them with")
 # Blender output -> why it has no MaterialX form, per node type (the export's warning names the output and this).
 LOST_OUTPUTS: dict[str, dict[str, str]] = {
     "ShaderNodeTexCoord": {
         "Generated": "Blender's Generated coordinates span the object's texture space (its bounding box by "
                      "default), which MaterialX has no node for; the export writes them as object-space position "
                      "only with the texture space of an object using the exported material",
-        "Camera": _NO_SCREEN, "Window": _NO_SCREEN},
+        "Camera": _NO_SCREEN.format(""),
+        "Window": _NO_SCREEN.format(" (or a panoramic one, which has no such matrix)")},
     "ShaderNodeNewGeometry": {
         "Tangent": "Blender's Geometry Tangent runs around the object's Z axis (from Generated coordinates); "
                    "MaterialX's tangent follows the UV map",
@@ -113,7 +118,22 @@ def texcoord(node: GNode) -> Expansion | None:
             outputs[ident] = g.add("ND_subtract_vector3", in1=view, in2=g.add("ND_multiply_vector3FA", in1=normal,
                                                                                 in2=twice))
             g.warnings.append(f"Texture Coordinate Reflection: {_FRONT}")
+        elif ident in ("Camera", "Window") and node.props.get(CAMERA_ROWS if ident == "Camera" else WINDOW_ROWS):
+            outputs[ident] = _through_camera(g, ident, node.props)
     return g.expansion(outputs) if outputs else None
+
+
+def _through_camera(g: Graph, ident: str, props: dict) -> Feed:
+    """Camera or Window from world position and the camera's rows (exp/camera_coords.py): each channel
+    dot(row, P) + d; Window's x and y divided by its w, its z 0."""
+    position = g.add("ND_position_vector3", space=val("world"))
+    rows = props[CAMERA_ROWS if ident == "Camera" else WINDOW_ROWS]
+    channels = [g.add("ND_add_float", in1=g.add("ND_dotproduct_vector3", in1=position, in2=val(tuple(rows[i:i + 3]))),
+                      in2=val(rows[i + 3])) for i in range(0, 12, 4)]
+    if ident == "Window":
+        x, y, w = channels
+        channels = [g.add("ND_divide_float", in1=x, in2=w), g.add("ND_divide_float", in1=y, in2=w), val(0.0)]
+    return g.add("ND_combine3_vector3", in1=channels[0], in2=channels[1], in3=channels[2])
 
 
 def uv_map(node: GNode) -> Expansion | None:

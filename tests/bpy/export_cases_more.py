@@ -1,6 +1,7 @@
 """More groups of Blender's own nodes for the export tests and bench/export_fidelity.py, in the shape of
 export_cases.py: Blackbody and Wavelength (exact), White Noise in every dimension and Voronoi features beyond F1/F2
-(approximate: MaterialX's cellnoise and worleynoise hash other cells than Blender). ``build(group, uv)`` returns
+(approximate: MaterialX's cellnoise and worleynoise hash other cells than Blender), and Texture Coordinate's
+Camera and Window (exact for the scene camera as it stands). ``build(group, uv)`` returns
 output name -> socket; APPROXIMATE the rows that are not exact, with their stated bounds.
 
 The inputs sweep each node's whole domain over the plane: the camera sees u and v in [0.25, 0.75], where
@@ -65,4 +66,12 @@ def build(group, uv):
         v.inputs["Scale"].default_value = 4.3
         t.links.new(uv, v.inputs["Vector"])
         out[name] = v.outputs[output]
+    # Camera and Window through the scene camera's matrices (exp/camera_coords.py): exact for that camera; the
+    # recipe camera sees Camera's x, y in [-1, 1] at z = 5, so it is shown scaled to [0, 1]
+    coords = new(t, "ShaderNodeTexCoord")
+    shown = new(t, "ShaderNodeVectorMath", operation="MULTIPLY_ADD")
+    t.links.new(coords.outputs["Camera"], shown.inputs[0])
+    shown.inputs[1].default_value, shown.inputs[2].default_value = (0.5, 0.5, 0.1), (0.5, 0.5, 0.0)
+    out["texcoord_camera"] = shown.outputs[0]
+    out["texcoord_window"] = coords.outputs["Window"]
     return out

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import re
 import runpy
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -80,3 +82,30 @@ def unexpected_warnings(report) -> list[str]:
 
     return [w for w in report.warnings
             if not ((m := _MISSING_INPUT.match(w)) and not compat.has_input(m[1], m[2]))]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """addon/cli.py run as a subprocess (what a pipeline script runs), its output captured."""
+    return subprocess.run([sys.executable, str(ROOT / "addon" / "cli.py"), *args], capture_output=True, text=True,
+                          check=False, timeout=600)
+
+
+def scene_pixels(scene):
+    """The scene rendered (addon/tools/render.render), as an (height, width, 3) array."""
+    import numpy as np
+    from mtlx_bridge.addon.tools.render import render
+
+    result = render(scene)
+    return np.array(result.pixels).reshape(result.height, result.width, 4)[..., :3]
+
+
+def reimported_pixels(path, obj, scene):
+    """Import the document at ``path``, give ``obj`` its first material and render ``scene`` (the round trip of an
+    exported material, seen through the camera that saw the original)."""
+    import bpy
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+
+    report, result = import_materialx(str(path))
+    assert result is not None and report.unsupported == [], report.as_dict()
+    obj.data.materials[0] = bpy.data.materials[report.materials[0]]
+    return scene_pixels(scene)

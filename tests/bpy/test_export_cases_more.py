@@ -1,6 +1,7 @@
 """Blender -> MaterialX -> Blender for the exact rows of tests/bpy/export_cases_more.py (Blackbody over 500 to
 12600 K, Wavelength over 360 to 800 nm): the group rendered by Cycles, exported, imported again into an empty
-Blender and rendered the same way agrees within 1e-4 at every pixel; the approximate rows (White Noise, the Voronoi
+Blender and rendered the same way agrees within 1e-4 at every pixel (and Camera and Window coordinates, written
+through the recipe camera's matrices); the approximate rows (White Noise, the Voronoi
 features) export without a lost node and with their warnings. Wavelength's XYZ -> scene linear conversion is the
 running Blender's (Blender 4.5's configuration differs from 5.x's by up to 5e-4 per entry): the test passes it in
 as the export is to (reverse_textures3.set_xyz_to_scene_linear), which changes nothing on 5.x.
@@ -39,5 +40,5 @@ def test_more_nodes_round_trip(tmp_path, running_blenders_xyz):
     assert "White Noise: MaterialX's cellnoise" in text and "Distance to Edge as (F2 - F1) / 2" in text, text
     print({k: f"{v:.2e}" for k, v in worst.items()})
     exact = {k: v for k, v in worst.items() if k not in APPROXIMATE}
-    assert set(exact) == {"blackbody", "blackbody_low", "wavelength"}
+    assert set(exact) == {"blackbody", "blackbody_low", "wavelength", "texcoord_camera", "texcoord_window"}
     assert {k: v for k, v in exact.items() if v > EXACT} == {}

@@ -8,12 +8,9 @@ alone (no object tells the texture space) the group's Generated stays lost, name
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
-from tests.bpy.harness import ROOT, reset_blender
+from tests.bpy.harness import cli, reimported_pixels, reset_blender, scene_pixels
 
 pytestmark = pytest.mark.bpy
 LOCATION, SIZE = (0.3, -0.2, 0.1), (2.0, 0.5, 1.5)
@@ -52,23 +49,9 @@ def _generated_material():
     return mat
 
 
-def _pixels(scene):
-    import numpy as np
-    from mtlx_bridge.addon.tools.render import render
-
-    result = render(scene)
-    return np.array(result.pixels).reshape(result.height, result.width, 4)[..., :3]
-
-
-def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(ROOT / "addon" / "cli.py"), *args], capture_output=True, text=True,
-                          check=False, timeout=600)
-
-
 def test_generated_coordinates_export_with_the_texture_space(tmp_path):
     import bpy
     import numpy as np
-    from mtlx_bridge.addon.imp.pipeline import import_materialx
     from mtlx_bridge.addon.tools.render import setup_recipe_scene
     from mtlx_bridge.mtlx_core.read import read_file
 
@@ -78,13 +61,13 @@ def test_generated_coordinates_export_with_the_texture_space(tmp_path):
     plane = next(o for o in scene.objects if o.type == "MESH")
     plane.data.use_auto_texspace = False
     plane.data.texspace_location, plane.data.texspace_size = LOCATION, SIZE
-    original = _pixels(scene)
+    original = scene_pixels(scene)
     assert original.std() > 0.05  # a flat render would prove nothing
     blend = tmp_path / "generated.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
 
     out = tmp_path / "generated.mtlx"
-    proc = _cli("export", str(blend), "-o", str(out), "--material", "generated_mat")
+    proc = cli("export", str(blend), "-o", str(out), "--material", "generated_mat")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Generated" not in proc.stdout + proc.stderr, proc.stdout + proc.stderr  # nothing lost
     doc = read_file(out)
@@ -92,11 +75,7 @@ def test_generated_coordinates_export_with_the_texture_space(tmp_path):
     # object space: MaterialX's default for position, so the export leaves the input out
     assert positions and all(n.input("space") is None or n.input("space").value == "object" for n in positions)
 
-    report, result = import_materialx(str(out))
-    assert result is not None and report.unsupported == [], report.as_dict()
-    plane.data.materials[0] = bpy.data.materials[report.materials[0]]
-    again = _pixels(scene)
-    assert float(np.abs(again - original).max()) <= 1e-4
+    assert float(np.abs(reimported_pixels(out, plane, scene) - original).max()) <= 1e-4
 
 
 def test_generated_without_users_is_lost_with_its_reason(tmp_path):
@@ -107,7 +86,7 @@ def test_generated_without_users_is_lost_with_its_reason(tmp_path):
     blend = tmp_path / "alone.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     out = tmp_path / "alone.mtlx"
-    proc = _cli("export", str(blend), "-o", str(out), "--node-group", "generated_outer")
+    proc = cli("export", str(blend), "-o", str(out), "--node-group", "generated_outer")
     assert proc.returncode == 0, proc.stderr[-3000:]
     said = proc.stdout + proc.stderr
     assert "Generated coordinates" in said and "bounding box" in said, said

@@ -461,3 +461,29 @@ def test_each_module_imports_first(first):
             "assert {'noise_dimensions', 'gradient_type', 'wave_profile', 'turbulence_depth'} <= props, props\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
+
+
+# -- Texture Coordinate Camera and Window (exp/camera_coords.py gives the node the camera's rows) ---------------
+@pytest.mark.parametrize("output", ["Camera", "Window"])
+def test_texcoord_camera_and_window(output):
+    """The rows written as dot products of world position (the core's is (u, v, 0)): each channel
+    dot(row, P) + d, Window's x and y divided by its w and its z 0."""
+    from mtlx_bridge.addon.exp.camera_coords import CameraView, attach_camera, camera_rows, window_rows
+    from mtlx_bridge.addon.exp.records import GTree
+
+    to_camera = [[0.9, -0.3, 0.1, -0.4], [0.3, 0.95, 0.05, 0.7], [-0.1, 0.0, 0.99, -5.0], [0, 0, 0, 1]]
+    projection_view = [[1.2, 0.1, -0.3, 0.4], [0.05, 1.9, 0.2, -0.1], [0, 0.1, -1, 4], [0.02, -0.1, -0.99, 5.2]]
+    view = CameraView("Cam", 1, (64, 48), camera_rows(to_camera), window_rows(projection_view))
+    node = _node("ShaderNodeTexCoord", [], [_sock(o, "VECTOR") for o in ("UV", "Camera", "Window")])
+    node.output(output).from_kind = "VECTOR"
+    attach_camera({"G": GTree("G", "group", nodes=[node])}, lambda: view)
+    doc, _done = _export(node, output, "VECTOR")
+    expected = []
+    for u, v in POINTS:
+        if output == "Camera":
+            x, y, z = (sum(a * b for a, b in zip(row, (u, v, 0.0, 1.0), strict=True)) for row in to_camera[:3])
+            expected.append((x, y, -z))
+        else:
+            h = [sum(a * b for a, b in zip(row, (u, v, 0.0, 1.0), strict=True)) for row in projection_view]
+            expected.append((h[0] / h[3] * 0.5 + 0.5, h[1] / h[3] * 0.5 + 0.5, 0.0))
+    _check(doc, expected)
