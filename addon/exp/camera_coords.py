@@ -21,11 +21,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from ..table.reverse_nodes2 import CAMERA_ROWS, WINDOW_ROWS
 from .records import GNode, Trees
 
 TEXCOORD = "ShaderNodeTexCoord"
-# The props the reverse table reads (three rows of four floats each: x, y, z or x, y, w of world position).
-CAMERA_ROWS, WINDOW_ROWS = "camera_rows", "window_rows"
 Rows = tuple[float, ...]  # 12 floats: three rows (a, b, c, d) giving a·Px + b·Py + c·Pz + d
 
 

@@ -28,13 +28,15 @@ MaterialX has no node for is lost (``LOST_OUTPUTS``; exp/natives.py names it in 
 
 from __future__ import annotations
 
-from ..exp.camera_coords import CAMERA_ROWS, WINDOW_ROWS
 from ..exp.records import GNode
 from .reverse_graph import Graph
 from .reverse_nodes import Expansion, Feed, Part, _one, linked, part, sock, val, value_of
 from .reverse_textures2 import VORONOI_LOST_OUTPUTS, voronoi_lost
 
 TANGENT_STRENGTH_BOUND = 1e-2
+# The props exp/camera_coords.py gives a Texture Coordinate node: the scene camera's rows, three of four floats
+# each (a, b, c, d: a·Px + b·Py + c·Pz + d of world position) for Camera's x, y, z and Window's x, y, w.
+CAMERA_ROWS, WINDOW_ROWS = "camera_rows", "window_rows"
 PROPS_READ = frozenset({"attribute_type", "attribute_name", "from_instancer", "object", "space", "uv_map",
                         "layer_name"})
 
