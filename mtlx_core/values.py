@@ -161,12 +161,13 @@ def values_equal(type_name: str, a: str, b: str, tolerance: float = 1e-6) -> boo
         va, vb = parse_value(type_name, a), parse_value(type_name, b)
     except (MtlxValueError, ValueError):
         return False
-    return _close(va, vb, tolerance)
+    return close_values(va, vb, tolerance)
 
 
-def _close(a: Value, b: Value, tolerance: float) -> bool:
+def close_values(a: Value, b: Value, tolerance: float = 1e-6) -> bool:
+    """Parsed values equal within ``tolerance`` (relative above 1), component by component."""
     if isinstance(a, tuple) and isinstance(b, tuple):
-        return len(a) == len(b) and all(_close(x, y, tolerance) for x, y in zip(a, b, strict=True))
+        return len(a) == len(b) and all(close_values(x, y, tolerance) for x, y in zip(a, b, strict=True))
     if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
         return abs(float(a) - float(b)) <= tolerance * max(1.0, abs(float(a)), abs(float(b)))
     return a == b

@@ -22,7 +22,12 @@ _MAX_INDENT_DEPTH = 64
 _VALUE_ATTRS = ("value",)
 
 
+_ATTR_SPECIAL = re.compile('[&<"\n\r\t]')
+
+
 def escape_attr(value: str) -> str:
+    if _ATTR_SPECIAL.search(value) is None:  # nearly every value: one scan instead of six replaces
+        return value
     return (value.replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
             .replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;"))
 

@@ -25,7 +25,7 @@ from collections.abc import Callable
 
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import Input, Node, NodeDef
-from ...mtlx_core.values import CLOSURE_TYPES, Value, format_value, values_equal
+from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, close_values, format_value, parse_value
 from ..exp.records import GNode, GSocket, GTree, Record, SocketValue
 from . import reverse_color, reverse_textures
 from .recipe import Recipe, ports_of
@@ -270,16 +270,52 @@ def expansion(node: GNode, library: Library, surface: str = "open_pbr", tree: GT
     return table_expansion(node, library)
 
 
-_DEFAULTS: dict[tuple[int, str], tuple[NodeDef, str | None]] = {}
+_DEFAULTS: dict[tuple[int, str], tuple[NodeDef, str | None, Value | None]] = {}
 
 
-def _default_text(library: Library, nd: NodeDef, name: str) -> str | None:
-    """An input's default as written in its nodedef (or the one it inherits), kept per nodedef and input: every
-    unlinked socket of every export asks. Holding the nodedef keeps its id from being reused."""
+def _default(library: Library, nd: NodeDef, mtype: str, name: str) -> tuple[str | None, Value | None]:
+    """An input's default as written in its nodedef (or the one it inherits), and parsed (None where it doesn't
+    parse), kept per nodedef and input: every unlinked socket of every export asks. Holding the nodedef keeps
+    its id from being reused."""
     hit = _DEFAULTS.get((id(nd), name))
     if hit is None or hit[0] is not nd:
         port = library.nodedef_input(nd, name)
-        hit = _DEFAULTS[(id(nd), name)] = (nd, port.get("value") if port is not None else None)
+        text = port.get("value") if port is not None else None
+        try:
+            parsed = parse_value(mtype, text) if text is not None else None
+        except (MtlxValueError, ValueError):
+            parsed = None
+        hit = _DEFAULTS[(id(nd), name)] = (nd, text, parsed)
+    return hit[1], hit[2]
+
+
+def _is_default(library: Library, nd: NodeDef, mtype: str, name: str, text: str) -> bool:
+    """``values_equal`` of the written value and the input's default, with the default parsed once."""
+    default, parsed = _default(library, nd, mtype, name)
+    if default is None or text == default:
+        return default is not None
+    if parsed is None:
+        return False
+    try:
+        return close_values(parsed, parse_value(mtype, text))
+    except (MtlxValueError, ValueError):
+        return False
+
+
+# (id(library), nodedef name, node type, written inputs' names and types) -> (library, whether the inputs alone
+# would pick another variant, so that the record must name its nodedef)
+_NAMES_NODEDEF: dict[tuple, tuple[Library, bool]] = {}
+
+
+def _needs_nodedef(library: Library, nd: NodeDef, node_type: str, children: list[list]) -> bool:
+    ports = tuple((payload[0][1], payload[1][1]) for _kind, payload in children)
+    key = (id(library), nd.name, node_type, ports)
+    hit = _NAMES_NODEDEF.get(key)
+    if hit is None or hit[0] is not library:
+        probe = Node(nd.node, {"name": "probe", "type": node_type})
+        for name, mtype in ports:
+            probe.add(Input("input", {"name": name, "type": mtype}))
+        hit = _NAMES_NODEDEF[key] = (library, library.match(probe) is not nd)
     return hit[1]
 
 
@@ -297,10 +333,9 @@ def record(p: Part, name: str, library: Library, socket_of: SocketOf, outputs: d
         mtype = ins.get(iname)
         if mtype is None:
             continue
-        default = _default_text(library, nd, iname)
         if feed.kind == "value":
             text = format_value(mtype, feed.value)
-            if default is not None and values_equal(mtype, default, text) and not feed.attrs:
+            if not feed.attrs and _is_default(library, nd, mtype, iname, text):
                 continue
             children.append(["input", [["name", iname], ["type", mtype], ["value", text], *map(list, feed.attrs)]])
             continue
@@ -312,16 +347,13 @@ def record(p: Part, name: str, library: Library, socket_of: SocketOf, outputs: d
             if gs.value is None or mtype in CLOSURE_TYPES or is_property_only(mtype):
                 continue
             text = format_value(mtype, from_socket_value(mtype, gs.value))
-            if default is not None and values_equal(mtype, default, text):
+            if _is_default(library, nd, mtype, iname, text):
                 continue
         children.append(["input", [["name", iname], ["type", mtype]]])
         sockets[iname] = ident
     node_type = "multioutput" if len(outs) > 1 else next(iter(outs.values()))
     attrs = [["name", name], ["type", node_type]]
-    probe = Node(nd.node, {"name": name, "type": node_type})
-    for _kind, payload in children:
-        probe.add(Input("input", {k: v for k, v in payload if k in ("name", "type")}))
-    if library.match(probe) is not nd:
+    if _needs_nodedef(library, nd, node_type, children):
         attrs.append(["nodedef", nd.name])  # the written inputs alone would pick another variant
     return {"mtlx_category": nd.node, "mtlx_nodedef": "", "mtlx_attrs": json.dumps(attrs),
             "mtlx_children": json.dumps(children), "mtlx_socket_inputs": sockets, "mtlx_socket_outputs": outputs}

@@ -271,7 +271,7 @@ def color_ramp(node: GNode) -> Expansion | None:
     if lut is None:
         return None
     g = Graph(node)
-    samples = [tuple(float(c) for c in s) for s in lut["samples"]]
+    samples = [tuple(map(float, s)) for s in lut["samples"]]
     x = g.add("ND_multiply_float", in1=g.add("ND_clamp_float", **{"in": sock("Fac")}), in2=val(len(samples) - 1.0))
     outputs: dict[str, Feed] = {}
     color, alpha = node.output("Color"), node.output("Alpha")
@@ -295,13 +295,32 @@ def _ramp_lookup(g: Graph, x: Feed, samples: list[tuple[float, ...]], lut: dict,
     if interpolation == "LINEAR":  # few knots: two around each stop
         return piecewise_linear(g, x, samples, mtype)
     clamped = interpolation in _CLAMPED
-    pieces = polynomial_pieces(samples, lut.get("stops") or (), clamped)
+    pieces = _smooth_pieces(tuple(samples), tuple(lut.get("stops") or ()), clamped)
+    if pieces is not None:
+        return grid_lookup(g, x, pieces, mtype, clamped)
+    return piecewise_linear(g, x, samples, mtype)
+
+
+# (table, stops, clamped) -> the pieces, or None where the chain is cheaper: fitting them is most of a smooth
+# ramp's export, and a re-export (or a library of materials sharing a ramp) asks again for the same table.
+_PIECES: dict[tuple, list | None] = {}
+_PIECES_MAX = 256
+
+
+def _smooth_pieces(samples: tuple, stops: tuple, clamped: bool) -> list | None:
+    key = (samples, stops, clamped)
+    if key in _PIECES:
+        return _PIECES[key]
+    pieces = polynomial_pieces(list(samples), stops, clamped)
     # A smooth ramp's chain keeps nearly every entry (three nodes each): only many short pieces (stops closer
     # than a few entries) can cost more, and only then is the chain's (slower) knot search worth making.
     cost = pieces_cost(pieces, clamped) if pieces is not None else 0
-    if pieces is not None and (cost <= _FEW_NODES or cost < 3 * (len(knots(samples)) - 1)):
-        return grid_lookup(g, x, pieces, mtype, clamped)
-    return piecewise_linear(g, x, samples, mtype)
+    if pieces is not None and not (cost <= _FEW_NODES or cost < 3 * (len(knots(list(samples))) - 1)):
+        pieces = None
+    if len(_PIECES) >= _PIECES_MAX:
+        _PIECES.clear()
+    _PIECES[key] = pieces
+    return pieces
 
 
 def _curve_x(g: Graph, coord: Feed, lut: dict) -> Feed:
@@ -318,7 +337,7 @@ def curves(node: GNode) -> Expansion | None:
     if lut is None:
         return None
     g = Graph(node)
-    samples = [tuple(float(c) for c in s) for s in lut["samples"]]
+    samples = [tuple(map(float, s)) for s in lut["samples"]]
     extrapolate = bool(lut.get("extrapolate", False))
     if node.bl_idname == "ShaderNodeFloatCurve":
         x = _curve_x(g, sock("Value"), lut)

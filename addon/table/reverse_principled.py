@@ -124,6 +124,26 @@ _PRINCIPLED_INERT: dict[str, Callable[[dict[str, SocketValue]], bool]] = {
 }
 
 
+_DEFAULTS: dict[int, tuple[NodeDef, dict[str, Value]]] = {}
+
+
+def _defaults(library: Library, nd: NodeDef) -> dict[str, Value]:
+    """The surface nodedef's parsed input defaults, kept per nodedef (every export of a Principled asks); the
+    dict is shared, callers only read it. Holding the nodedef keeps its id from being reused."""
+    hit = _DEFAULTS.get(id(nd))
+    if hit is None or hit[0] is not nd:
+        defaults = {}
+        for name in port_types(nd)[0]:
+            port = library.nodedef_input(nd, name)
+            if port is not None and port.get("value") is not None and port.type not in CLOSURE_TYPES:
+                try:
+                    defaults[name] = parse_value(port.type, port.get("value"))
+                except ValueError:
+                    continue
+        hit = _DEFAULTS[id(nd)] = (nd, defaults)
+    return hit[1]
+
+
 def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str, model: sf.SurfaceModel,
                        p: dict[str, SocketValue], values: dict[str, Value]) -> list[str]:
     """What won't come back on import: sockets the model has no input for, and values outside the domain
@@ -131,15 +151,7 @@ def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str
     out = []
     if node.props.get("distribution", "MULTI_GGX") != "MULTI_GGX":
         out.append(f"Principled distribution {node.props['distribution']} comes back as Multiscatter GGX")
-    defaults = {}
-    for name in port_types(nd)[0]:
-        port = library.nodedef_input(nd, name)
-        if port is not None and port.get("value") is not None and port.type not in CLOSURE_TYPES:
-            try:
-                defaults[name] = parse_value(port.type, port.get("value"))
-            except ValueError:
-                continue
-    inputs, memo = {**defaults, **values}, {}  # sf.to_principled, with one memo shared by all the targets
+    inputs, memo = {**_defaults(library, nd), **values}, {}  # sf.to_principled, one memo for all the targets
     back = {k: v for k, e in model.targets.items() if (v := sf.evaluate(e, inputs, memo)) is not None}
     own = {s.identifier: s.value for s in node.inputs if not s.links}
     for s in node.inputs:
