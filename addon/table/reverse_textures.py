@@ -3,15 +3,16 @@
 "Vector linked" below: an unlinked Vector reads Generated coordinates, which exp/generated.py links to
 object-space position with the texture space of an object using the material before these mappings run.
 
-- Noise Texture, 2D or 3D, type fBm, Vector linked (unlinked it reads Generated coordinates, which
-  MaterialX has no node for), Fac output: Blender's fBm octave by octave, each octave a noise2d/noise3d at the
-  point times Blender's own scale factor (lacunarity^i, multiplied as Blender does): FACTS and families/noise.py
-  measure one octave as exact. Detail's fraction mixes in one more octave, Normalize rescales by the summed
-  amplitudes, as Blender does. Detail must be unlinked (it sets the octave count). Exact. Distortion moves the
-  point by noise at Blender's fixed random offsets (100 to 200 units away: the same lookup3 hash of the seeds'
-  float bits, mtlx_core/noise.py) as Blender does; measured against Cycles within DISTORTION_BOUND (9e-4 at
-  Distortion 1.5), not exact: the far points' float rounding. Unsupported: other noise types, 1D/4D, the
-  Color output (MaterialX's vector noise channels are other hash bits).
+- Noise Texture, 2D or 3D, type fBm, Vector linked (unlinked it reads Generated coordinates, which MaterialX has no
+  node for), Fac output: Blender's fBm octave by octave, each octave a noise2d/noise3d at the point times Blender's
+  own scale factor (lacunarity^i, multiplied as Blender does): FACTS and families/noise.py measure one octave as
+  exact. In 3D with Lacunarity 2 and Roughness a value, the whole octaves are one fractal3d (exact there too:
+  against MaterialX's OSL 2.1e-7, bench/export_fidelity.py). Detail's fraction mixes in one more octave, Normalize
+  rescales by the summed amplitudes, as Blender does. Detail must be unlinked (it sets the octave count). Exact.
+  Distortion moves the point by noise at Blender's fixed random offsets (100 to 200 units away: the same lookup3
+  hash of the seeds' float bits, mtlx_core/noise.py) as Blender does; measured against Cycles within
+  DISTORTION_BOUND (9e-4 at Distortion 1.5), not exact: the far points' float rounding. Unsupported: other noise
+  types, 1D/4D, the Color output (MaterialX's vector noise channels are other hash bits).
 - Wave Texture, bands and rings in every direction and profile, the distortion a normalised fBm as above
   (Detail unlinked, Detail Roughness a value). Exact. Vector must be linked.
 - Magic Texture, every depth: Blender's sine/cosine turns as float nodes, the same formula; a Distortion above 1
@@ -118,7 +119,16 @@ def fbm(g: Graph, p: Feed, mtype: str, detail: float, rough: Feed, lac: Feed, no
     total: Feed | None = None
     extra: Feed | None = None
     extra_amp = 0.0
-    for i in range(octaves + (1 if rmd else 0)):
+    first = 0
+    if mtype == "vector3" and rough.kind == "value" and lac.kind == "value" and float(lac.value) == 2.0:
+        # One fractal3d for the whole octaves (FACTS: exact for lacunarity 2, where p * 2^i is exact in float
+        # as MaterialX's p *= 2 is); the loop below then adds only Detail's fractional octave
+        total = g.add("ND_fractal3d_float", position=p, octaves=val(octaves), diminish=rough)
+        for _ in range(octaves):
+            amps.append(amp)
+            amp, fscale = _f32(amp * float(rough.value)), _f32(fscale * 2.0)
+        amp_feed, scale_feed, first = val(amp), val(fscale), octaves
+    for i in range(first, octaves + (1 if rmd else 0)):
         at = p if i == 0 else g.add(f"ND_multiply_{mtype}FA", in1=p, in2=scale_feed)
         term = g.add(noise_nd, **{point: at, "amplitude": amp_feed})
         if i < octaves:
