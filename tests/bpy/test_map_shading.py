@@ -735,3 +735,25 @@ def test_a_socket_this_blender_lacks_is_warned_only_where_used(thin):
     has_socket = "Thin Wall" in {s.identifier for s in bpy.data.node_groups.new("probe", "ShaderNodeTree").nodes.new(
         "ShaderNodeBsdfPrincipled").inputs}
     assert len(said) == (1 if thin and not has_socket else 0), report.warnings
+
+
+@pytest.mark.parametrize("tint", [(0.5, 0.5, 0.5), (0.9, 0.6, 0.4)])
+def test_closure_tinted_by_a_colour(tint):
+    """multiply_edfC (and bsdfC, vdfC): a grey tint weights the closure exactly; a coloured one by its Rec. 709
+    luminance, and the import reports the mapping as approximate (measured on the lit sphere against MaterialX's OSL:
+    160 dB grey, 22 dB for this tint on a diffuse BSDF, 21 dB on an EDF)."""
+    colour = (0.8, 0.45, 0.25)
+    text = ('<?xml version="1.0"?><materialx version="1.39">'
+            f'<uniform_edf name="e" type="EDF"><input name="color" type="color3" value="{_fmt(colour)}" />'
+            f'</uniform_edf><multiply name="t" type="EDF"><input name="in1" type="EDF" nodename="e" />'
+            f'<input name="in2" type="color3" value="{_fmt(tint)}" /></multiply>'
+            '<surface name="s" type="surfaceshader"><input name="edf" type="EDF" nodename="t" /></surface>'
+            '<surfacematerial name="M" type="material"><input name="surfaceshader" type="surfaceshader" '
+            'nodename="s" /></surfacematerial></materialx>')
+    report, result = _import(text)
+    assert not report.unsupported
+    _, px = _render(result.materials["material:M"])
+    weight = sum(c * k for c, k in zip(tint, (0.2126, 0.7152, 0.0722), strict=True))
+    assert np.abs(px - np.array(colour) * weight).max() < 1e-4
+    said = "\n".join(report.info)  # approximate mappings are reported as information, with the recipe's note
+    assert "maps to Blender approximately" in said and "luminance" in said, said

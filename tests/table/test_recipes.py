@@ -18,10 +18,11 @@ def test_lossy_and_approximate_recipes_say_why():
 
     lib = _library()
     for name in ("ND_noise3d_color4", "ND_blur_color4", "ND_mix_surfaceshader", "ND_multiply_bsdfF",
-                 "ND_mix_displacementshader"):
+                 "ND_mix_displacementshader", "ND_multiply_bsdfC", "ND_multiply_edfC"):
         recipe = recipe_for(lib.nodedefs[name])
         assert recipe is not None and not recipe.exact and recipe.note, name
-    assert recipe_for(lib.nodedefs["ND_multiply_bsdfC"]) is None  # a colour weight has no Blender equivalent
+    # a colour weight has no Blender equivalent: its luminance weights the closure, and the note says so
+    assert "luminance" in recipe_for(lib.nodedefs["ND_multiply_bsdfC"]).note
 
 
 def test_recipe_builder_wires_by_hand_and_by_expression_into_one_recipe():

@@ -172,15 +172,25 @@ def _closure_add(nd: NodeDef) -> Recipe | None:
     return b.recipe({"out": (key, "Shader")})
 
 
+# Rec. 709 luminance, the working space's: a colour weight's brightness
+_LUMINANCE = (0.2126, 0.7152, 0.0722)
+TINT_NOTE = ("Blender can't tint a closure by a colour (a Mix Shader factor is one float): the colour's luminance "
+             "weights it, exact for grey weights in [0, 1]; a coloured one keeps its brightness, not its hue")
+
+
 def _closure_multiply(nd: NodeDef) -> Recipe | None:
-    """A closure times a float weight is a Mix Shader with nothing on the other side. A colour weight has no
-    Blender equivalent (a Mix Shader factor is one float), so those nodedefs stay unsupported."""
+    """A closure times a float weight is a Mix Shader with nothing on the other side. A colour weight
+    (multiply_bsdfC/edfC/vdfC) has no Blender equivalent: Cycles closures carry a colour weight, but no node sets
+    it but a closure's own colour inputs; its luminance weights the Mix Shader instead (approximate)."""
     ins, outs = port_types(nd)
-    if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") != "float":
+    if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") not in (
+            "float", "color3"):
         return None
     b = RecipeBuilder(nd)
-    key = b.node("ShaderNodeMixShader", Fac=I("in2"), Shader_001=I("in1"))
-    return b.recipe({"out": (key, "Shader")}, exact=False, note=CLAMPED_NOTE)
+    weight = I("in2") if ins["in2"] == "float" else b.vmath("DOT_PRODUCT", I("in2"), _LUMINANCE, output="Value")
+    key = b.node("ShaderNodeMixShader", Fac=weight, Shader_001=I("in1"))
+    return b.recipe({"out": (key, "Shader")}, exact=False,
+                    note=CLAMPED_NOTE if ins["in2"] == "float" else f"{TINT_NOTE}; {CLAMPED_NOTE}")
 
 
 def first_of(*fns: Callable[[NodeDef], Recipe | None]) -> Callable[[NodeDef], Recipe | None]:
@@ -194,7 +204,7 @@ ENTRIES = (
     Entry("add", first_of(_closure_add, _binary("ADD", "ADD", z_fix="float")), doc="Math/Vector Math Add; Add Shader"),
     Entry("subtract", _binary("SUBTRACT", "SUBTRACT", z_fix="float"), doc="Math/Vector Math Subtract"),
     Entry("multiply", first_of(_closure_multiply, _binary("MULTIPLY", "MULTIPLY")),
-          doc="Math/Vector Math Multiply; a closure by a float weight: Mix Shader"),
+          doc="Math/Vector Math Multiply; a closure by a float weight: Mix Shader (by a colour: its luminance)"),
     Entry("divide", _binary("DIVIDE", "DIVIDE"), doc="Math/Vector Math Divide (x/0 gives 0)"),
     Entry("modulo", elementwise(("in1", "in2"), _math("FLOORED_MODULO", "in1", "in2"), _modulo_vector),
           doc="Math Floored Modulo; vectors x - y*floor(x/y)"),
