@@ -49,10 +49,18 @@ def differing_library_versions(doc: Document, library: Library, version: str | N
     view = library.with_document(doc)
     found: dict[str, LibraryUse] = {}
     releases: dict[str, str] = {}
+    # Nodes of one category, type and explicit nodedef/version match nodedefs of one library file: each such kind
+    # is matched once (a 5,000-node document of a few kinds matched every node: 24-48 ms of its import).
+    checked: set[tuple[str | None, ...]] = set()
     for d in doc.all_documents():
         for el in d.walk():
             if not isinstance(el, Node) or el.category in found:
                 continue
+            attrs = el.attrs
+            kind = (el.category, attrs.get("type"), attrs.get("nodedef"), attrs.get("version"))
+            if kind in checked:
+                continue
+            checked.add(kind)
             nodedef = view.match(el)
             origin = nodedef.document if nodedef is not None else None
             if origin is None or id(origin) in own or not origin.version or origin.version == version:
