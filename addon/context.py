@@ -50,6 +50,9 @@ class ImportOptions:
     # rendered by every engine), or "osl", a Script node running MaterialX's own OSL for it, exact but rendered only
     # by Cycles on the CPU or OptiX with Open Shading Language on (imp/osl_plan.py).
     approximate: str = "native"
+    # MaterialX lights (point, directional, spot) become light objects in a collection named after the document
+    # (imp/lights.py); off for callers that import materials only (the USD hook's scratch copies).
+    lights: bool = True
 
 
 @dataclass
@@ -73,6 +76,8 @@ class ImportReport:
     library_versions: list[dict[str, str]] = field(default_factory=list)
     # Nodes imported as OSL Script nodes (the approximate="osl" option): {name_path, nodedef, text}.
     osl_nodes: list[dict[str, str]] = field(default_factory=list)
+    # MaterialX lights imported as light objects: {name (its name path), type (its category), blender_object}.
+    lights: list[dict[str, str]] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {
@@ -84,6 +89,7 @@ class ImportReport:
             "renamed": self.renamed,
             "library_versions": self.library_versions,
             "osl_nodes": self.osl_nodes,
+            "lights": self.lights,
         }
 
 

@@ -245,6 +245,9 @@ class RunSummary:
             parts.append(f"Imported {what}: {sum(len(r.materials) for r in reports)} material(s), "
                          f"{sum(len(r.node_groups) for r in reports)} node group(s), {sum(r.nodes for r in reports)} "
                          f"nodes, depth {max(r.max_depth for r in reports)}")
+        lights = sum(len(r.lights) for r in reports)
+        if lights:
+            parts.append(f"{lights} light(s) as objects")
         if unsupported:
             parts.append(f"{unsupported} unsupported node(s) kept as placeholders")
         renamed = [item for o in ok for item in o.report.renamed.items()]

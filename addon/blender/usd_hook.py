@@ -222,10 +222,13 @@ def _stage_key(import_context: Any) -> str:
 
 
 def _options() -> Any:
-    """The add-on preferences' library and texture folders, as the import operator would use them."""
+    """The add-on preferences' library and texture folders, as the import operator would use them; no light
+    objects (the materials imported here are scratch copies for USD's own)."""
+    import dataclasses
+
     from .preferences import import_options_from
 
-    return import_options_from(None, bpy.context)
+    return dataclasses.replace(import_options_from(None, bpy.context), lights=False)
 
 
 def _import_source(stage_key: str, source: MaterialXSource) -> _Imported:

@@ -27,6 +27,7 @@ from ...mtlx_core.validate import validate_document
 from ..blender import compat
 from ..context import ImportContext, ImportOptions, ImportReport, Progress, is_shared_group, is_top_level
 from .filtering import apply_image_filtering
+from .lights import plan_lights
 from .osl_plan import apply_approximate, definition_preference
 from .plan import plan_document
 from .source import record_source
@@ -81,18 +82,24 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.warnings += [str(i) for i in plan_issues if i.severity is Severity.WARNING]
     report.info += [str(i) for i in plan_issues if i.severity is Severity.INFO]  # e.g. approximate mappings
     report.unsupported = plan.unsupported
+    lights, light_issues = plan_lights(doc, library) if options.lights else ([], [])  # light objects (lights.py)
+    report.warnings += [str(i) for i in light_issues]
     if report.errors:
         return report, None
+    from ..blender.lights_build import build_rig, mark_source
     from .builder import build_plan
 
     progress(0.3, "building")
     with _rollback_on_failure():
         result = build_plan(plan, ctx, progress=lambda f, m: progress(0.3 + 0.7 * f, m))
+        rig = build_rig(lights, ctx, report)  # None without lights
     report.warnings += ctx.warnings
     report.renamed.update(result.renamed)  # names the file already held; both are kept (not warnings)
     top_level = [g for k, g in result.groups.items() if is_top_level(k)]
     text = _source_text(path, doc, upgraded=doc.version != read_version)
     report.source = record_source(text, path, [*result.materials.values(), *top_level])
+    if rig is not None:
+        mark_source(rig, report.source)
     report.materials = [m.name for m in result.materials.values()]
     progress(1.0, "done")
     report.node_groups = [g.name for k, g in result.groups.items() if not is_shared_group(k)]

@@ -33,6 +33,7 @@ from ..table.recipe import Recipe, port_types, recipe_for
 from ..table.types import FOUR_CHANNEL_TYPES, is_matrix, is_property_only, socket_type
 from . import channels, matrices
 from .convert import ValueConverter
+from .lights import LIGHTS, has_lights, is_light, reads_light, record_as_read
 from .plan_data import CONNECTING as _CONNECTING
 from .plan_data import (
     GROUP_INPUT,
@@ -50,6 +51,7 @@ from .plan_scope import DocumentScope
 from .strings import StringValues, is_string
 
 MAX_PLACEHOLDER_INPUTS = 256  # sockets on a placeholder group; a node may list more (hostile input)
+LIGHT_CATEGORIES = frozenset(LIGHTS)
 
 
 class Planner(DocumentScope, StringValues):
@@ -82,6 +84,7 @@ class Planner(DocumentScope, StringValues):
         self._default_outputs: dict[int, str] = {}  # id(node) -> the output a link without output= reads
         self._graph_keys: dict[int, str] = {}
         self.converter = ValueConverter(self.library, doc)
+        self._lights = has_lights(doc)  # most documents have none: their outputs need no light check
 
     # -- entry ------------------------------------------------------------------------------------------------
     def plan(self) -> ImportPlan:
@@ -120,16 +123,17 @@ class Planner(DocumentScope, StringValues):
         key = f"{prefix}/{self._path(graph)}" if prefix else self._path(graph)
         self._graph_keys[id(graph)] = key
         tree = TreePlan(key=key, kind="group", name=key, depth=self._depth(graph))
-        tree.props = element_props(graph, self._path(graph), as_read=self._string_output_as_read)
+        outputs = [o for o in graph.outputs() if not self._reads_light(o)]  # a light's: no socket (_graph_props)
+        tree.props = self._graph_props(graph)
         tree.inputs = [self._socket(i) for i in graph.inputs()]
         for port, sp in zip(graph.inputs(), tree.inputs, strict=True):
             if sp.default is not None and not is_string(port.type):
                 sp.default = self.converter.apply(port, sp.default, tree.props, self.issues)
         tree.inputs = channels.expand_sockets(tree.inputs)
-        tree.outputs = channels.expand_sockets(self._socket(o) for o in graph.outputs())
+        tree.outputs = channels.expand_sockets(self._socket(o) for o in outputs)
         members: list[Element] = [c for c in graph.children if isinstance(c, (Node, NodeGraph))]
         self._plan_members(tree, members)
-        for out in graph.outputs():
+        for out in outputs:
             self._link_port(tree, out, GROUP_OUTPUT, out.name)
         self._add_tree(tree)
 
@@ -153,8 +157,7 @@ class Planner(DocumentScope, StringValues):
     def _plan_members(self, tree: TreePlan, members: list[Element]) -> None:
         for el in members:
             if isinstance(el, NodeGraph):
-                node = NodePlan(el.name, "group", "nodegraph", group=self._graph_key(el),
-                                props=element_props(el, self._path(el), as_read=self._string_output_as_read))
+                node = NodePlan(el.name, "group", "nodegraph", group=self._graph_key(el), props=self._graph_props(el))
                 self._place(node, el)
                 tree.nodes.append(node)
                 for port in el.inputs():
@@ -162,8 +165,25 @@ class Planner(DocumentScope, StringValues):
                     if port.get("defaultgeomprop") and not any(a in port.attrs for a in (*_CONNECTING, "value")):
                         # Unconnected and without a value: the graph reads the geometric property it names.
                         self._geomprop_helper(tree, el.name, port.name, port.get("defaultgeomprop"))
-            else:
+            elif not self._scene_light(el):  # a light is an object (lights.py), built beside the trees
                 tree.nodes.append(self._plan_node(tree, el))
+
+    def _graph_props(self, graph: NodeGraph) -> dict:
+        """A compound graph's record. A light is an object, not a node (lights.py): the record keeps it, and an
+        output reading it, as read, so export writes them back as they were."""
+        lit = {id(o) for o in graph.outputs() if self._reads_light(o)}
+        props = element_props(graph, self._path(graph),
+                              as_read=lambda c: id(c) in lit or self._string_output_as_read(c))
+        record_as_read(props, graph, self._scene_light)
+        return props
+
+    def _scene_light(self, el: Node) -> bool:
+        """A MaterialX light outside any definition: the import makes it a light object, no node."""
+        return not self._instances and el.category in LIGHT_CATEGORIES and is_light(el, self._match(el))
+
+    def _reads_light(self, port: Port) -> bool:
+        """Whether a graph output reads a light (through child graphs' outputs): it has no socket."""
+        return self._lights and reads_light(port, self.resolver, self._scene_light)
 
     def _place(self, node: NodePlan, el: Element) -> None:
         x, y = el.attrs.get("xpos"), el.attrs.get("ypos")

@@ -26,8 +26,9 @@ class DocumentScope:
             tree = TreePlan(key=f"material:{mat.name}", kind="material", name=mat.name, props=element_props(mat))
             self._plan_members(tree, members)
             self._add_tree(tree)
-        loose = [n for n in doc_nodes if id(n) not in covered]
-        outputs = [o for o in self.doc.children if isinstance(o, Output)]
+        # A light is an object, not a node (lights.py): no document group for it, no socket for an output reading it.
+        loose = [n for n in doc_nodes if id(n) not in covered and not self._scene_light(n)]
+        outputs = [o for o in self.doc.children if isinstance(o, Output) and not self._reads_light(o)]
         # A top-level graph input left to its defaultgeomprop reads the geometry only where the graph is used:
         # the document group is where it is used as the document means it (a helper node feeds the input).
         reads_geometry = any(i.get("defaultgeomprop") and not any(a in i.attrs for a in (*CONNECTING, "value"))

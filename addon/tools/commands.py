@@ -128,6 +128,8 @@ def _import(args: argparse.Namespace) -> int:
             print(line, file=sys.stderr)
         for record in report.osl_nodes:
             print(f"{record['name_path']}: imported as OSL ({record['nodedef']}, text '{record['text']}')")
+        for record in report.lights:
+            print(f"{record['name']}: imported as the light object '{record['blender_object']}' ({record['type']})")
         reports.append(report)
         if result is not None:
             keep_imported(result)  # Blender saves only datablocks with users: a fake user keeps what was imported

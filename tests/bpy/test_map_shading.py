@@ -449,7 +449,7 @@ def test_vector_displacement_is_tangent_space():
     assert (d.inputs["Midlevel"].default_value, d.inputs["Scale"].default_value) == pytest.approx((0.0, 2.0))
 
 
-def test_lights_are_unsupported_in_materials():
+def test_lights_are_objects_not_nodes():
     from mtlx_bridge.addon.table.recipe import recipe_for, table
 
     for category in ("light", "point_light", "directional_light", "spot_light"):
@@ -458,8 +458,9 @@ def test_lights_are_unsupported_in_materials():
     text = ('<?xml version="1.0"?><materialx version="1.39"><nodegraph name="G">'
             '<point_light name="p" type="lightshader"><input name="intensity" type="float" value="2" /></point_light>'
             '<output name="out" type="lightshader" nodename="p" /></nodegraph></materialx>')
-    report, _ = _import(text)
-    assert [u["category"] for u in report.unsupported] == ["point_light"]
+    report, result = _import(text)
+    assert report.unsupported == [] and [r["type"] for r in report.lights] == ["point_light"]
+    assert not any(n.get("mtlx_category") == "point_light" for n in result.groups["G"].nodes)
 
 
 def test_thin_film_is_left_out_with_a_warning_where_this_blender_lacks_it():

@@ -1,0 +1,287 @@
+"""MaterialX lights become Blender light objects: a light rig collection named after the document.
+
+The sample (samples/lights_rig.mtlx: a point, a directional and a spot light, and a white Lambertian material) is
+imported by the CLI in a subprocess into a saved .blend; the reopened file holds the lights with MaterialX's
+colour, energy, direction and cone, no light node in any tree, and each light alone renders a plane with the
+imported material as MaterialX's hardware shading computes it (lights/genglsl/mx_*_light.glsl through a
+Lambertian BSDF: albedo / pi * cos * E), evaluated here per pixel in numpy. Export gives the document back, lights
+included; lights inside nodegraphs come back too. The pure conversions (cone, folding, warnings) are checked on
+their own.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tests.bpy.harness import ROOT, cli, import_text, reset_blender, scene_pixels
+
+pytestmark = pytest.mark.bpy
+SAMPLE = ROOT / "samples" / "lights_rig.mtlx"
+SIZE = 16
+EPS = 1e-8  # MaterialX's M_FLOAT_EPS
+TYPES = {"key_light": "POINT", "sun_light": "SUN", "spot_light": "SPOT"}
+
+
+@pytest.fixture(scope="module")
+def imported(tmp_path_factory):
+    """The sample imported by the CLI into a .blend: (blend path, report dict)."""
+    folder = tmp_path_factory.mktemp("lights")
+    blend, report = folder / "rig.blend", folder / "report.json"
+    run = cli("import", str(SAMPLE), "-o", str(blend), "--report", str(report))
+    assert run.returncode == 0, run.stderr
+    return blend, json.loads(report.read_text())
+
+
+@pytest.fixture(scope="module")
+def sample_lights():
+    """The sample's lights as the core reads them: name -> {input: value}."""
+    from mtlx_bridge.mtlx_core.read import read_file
+    from mtlx_bridge.mtlx_core.values import parse_value
+
+    doc = read_file(str(SAMPLE))
+    return {n.name: {i.name: parse_value(i.type, i.attrs["value"]) for i in n.inputs()} | {"category": n.category}
+            for n in doc.children if getattr(n, "category", "") in ("point_light", "directional_light", "spot_light")}
+
+
+@pytest.fixture
+def reopened(imported):
+    import bpy
+
+    bpy.ops.wm.open_mainfile(filepath=str(imported[0]))
+    yield bpy
+    reset_blender()
+
+
+def test_the_report_lists_the_rig(imported):
+    _, report = imported
+    assert report["lights"] == [
+        {"name": "key_light", "type": "point_light", "blender_object": "key_light"},
+        {"name": "sun_light", "type": "directional_light", "blender_object": "sun_light"},
+        {"name": "spot_light", "type": "spot_light", "blender_object": "spot_light"}]
+    assert "3 lights imported as objects in collection 'lights_rig'" in report["info"]
+    assert report["unsupported"] == [] and report["warnings"] == []
+
+
+def test_the_saved_file_holds_the_lights(reopened, sample_lights):
+    from mathutils import Vector
+
+    bpy = reopened
+    rig = bpy.data.collections["lights_rig"]
+    assert rig.name in bpy.context.scene.collection.children
+    assert sorted(o.name for o in rig.objects) == sorted(TYPES)
+    for name, values in sample_lights.items():
+        obj = bpy.data.objects[name]
+        light = obj.data
+        assert light.type == TYPES[name]
+        assert tuple(light.color) == pytest.approx(values["color"], abs=1e-6)
+        expected = values["intensity"] * (1.0 if light.type == "SUN" else 4.0 * math.pi)
+        assert light.energy == pytest.approx(expected, rel=1e-6)
+        if "position" in values:
+            assert tuple(obj.location) == pytest.approx(values["position"], abs=1e-6)
+            assert light.shadow_soft_size == 0.0
+            power = light.node_tree.nodes["decay_rate"]
+            assert power.inputs[1].default_value == pytest.approx(values["decay_rate"])
+        else:
+            assert light.angle == 0.0
+        if "direction" in values:
+            # Blender lights shine along their local -Z.
+            travel = obj.matrix_world.to_quaternion() @ Vector((0.0, 0.0, -1.0))
+            assert tuple(travel) == pytest.approx(values["direction"], abs=1e-5)
+        if light.type == "SPOT":
+            inner, outer = values["inner_angle"], values["outer_angle"]
+            assert light.spot_size == pytest.approx(2.0 * math.acos(outer), abs=1e-6)
+            assert light.spot_blend == pytest.approx((inner - outer) / (1.0 - outer), abs=1e-6)
+    assert not [g.name for g in bpy.data.node_groups if g.get("mtlx_placeholder")]
+    for tree in [*bpy.data.node_groups, *(m.node_tree for m in bpy.data.materials if m.node_tree)]:
+        assert not [n.name for n in tree.nodes if n.get("mtlx_category") in sample_lights.keys() | set(TYPES)]
+
+
+def materialx_radiance(values: dict, points: np.ndarray) -> np.ndarray:
+    """What MaterialX's hardware shading gives a white Lambertian plane (normal +Z) at ``points`` for one light:
+    mx_*_light.glsl's intensity times mx_oren_nayar_diffuse_bsdf's response (roughness 0): cos / pi."""
+    color = np.asarray(values["color"])
+    if values["category"] == "directional_light":
+        to_light = -np.broadcast_to(np.asarray(values["direction"]), points.shape)
+        irradiance = np.broadcast_to(color * values["intensity"], points.shape)
+    else:
+        to_light = np.asarray(values["position"]) - points
+        distance = np.linalg.norm(to_light, axis=-1, keepdims=True) + EPS
+        to_light = to_light / distance
+        irradiance = color * values["intensity"] / (distance + 1.0) ** (values.get("decay_rate", 2.0) + EPS)
+        if values["category"] == "spot_light":
+            low, high = min(values["inner_angle"], values["outer_angle"]), values["inner_angle"]
+            cos = to_light @ -np.asarray(values["direction"])
+            t = np.clip((cos - low) / (high - low), 0.0, 1.0)
+            irradiance = irradiance * (t * t * (3.0 - 2.0 * t))[..., None]
+    return irradiance * np.clip(to_light[..., 2:3], EPS, 1.0) / math.pi
+
+
+def test_each_light_renders_as_materialx_defines_it(reopened, sample_lights):
+    from mtlx_bridge.addon.tools.render import setup_recipe_scene
+
+    bpy = reopened
+    scene = setup_recipe_scene(bpy.data.materials["white_diffuse"], size=SIZE, samples=1)
+    scene.cycles.light_sampling_threshold = 0.0
+    rig = bpy.data.collections["lights_rig"]
+    scene.collection.children.link(rig)
+    centres = -1.0 + 2.0 * (np.arange(SIZE) + 0.5) / SIZE  # what the orthographic camera sees of the plane
+    x, y = np.meshgrid(centres, centres)  # row j is y (Blender's pixels start at the bottom), column i is x
+    points = np.stack([x, y, np.zeros_like(x)], axis=-1)
+    for name, values in sample_lights.items():
+        for obj in rig.objects:
+            obj.hide_render = obj.name != name
+        got = scene_pixels(scene)
+        expected = materialx_radiance(values, points)
+        peak = expected.max()
+        lit = expected > 1e-3 * peak
+        assert lit.sum() > SIZE, name  # the light reaches a good part of the frame
+        relative = np.abs(got[lit] - expected[lit]) / expected[lit]
+        assert relative.max() < 1e-3, (name, relative.max())
+        assert np.abs(got[~lit] - expected[~lit]).max(initial=0.0) < 1e-3 * peak, name
+
+
+def test_export_gives_the_lights_back(imported, tmp_path):
+    from mtlx_bridge.mtlx_core.model import first_difference
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    out = tmp_path / "rig.mtlx"
+    run = cli("export", str(imported[0]), "-o", str(out))
+    assert run.returncode == 0, run.stderr
+    assert first_difference(read_file(str(SAMPLE)), read_file(str(out))) is None
+
+
+NESTED = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <constant name="half" type="float"><input name="value" type="float" value="0.5" /></constant>
+  <multiply name="power" type="float">
+    <input name="in1" type="float" nodename="half" /><input name="in2" type="float" value="6" />
+  </multiply>
+  <point_light name="folded" type="lightshader">
+    <input name="position" type="vector3" value="100, 0, 200" unit="centimeter" unittype="distance" />
+    <input name="color" type="color3" value="0.5, 0.5, 0.5" colorspace="srgb_texture" />
+    <input name="intensity" type="float" nodename="power" />
+  </point_light>
+  <nodegraph name="rig">
+    <input name="power" type="float" value="3" />
+    <spot_light name="spot" type="lightshader">
+      <input name="position" type="vector3" value="0, 0, 2" />
+      <input name="direction" type="vector3" value="0, 0, -1" />
+      <input name="color" type="color3" value="1, 1, 1" />
+      <input name="intensity" type="float" interfacename="power" />
+      <input name="inner_angle" type="float" value="0.8" />
+      <input name="outer_angle" type="float" value="0.9" />
+    </spot_light>
+    <constant name="c" type="float"><input name="value" type="float" value="0.5" /></constant>
+    <output name="light_out" type="lightshader" nodename="spot" />
+    <output name="f" type="float" nodename="c" />
+    <nodegraph name="inner">
+      <directional_light name="sun" type="lightshader">
+        <input name="direction" type="vector3" value="0, 0, -1" />
+        <input name="color" type="color3" value="1, 1, 1" />
+        <input name="intensity" type="float" value="2" />
+      </directional_light>
+      <output name="o" type="lightshader" nodename="sun" />
+    </nodegraph>
+    <output name="sun_out" type="lightshader" nodegraph="inner" output="o" />
+  </nodegraph>
+</materialx>
+"""
+
+
+def test_lights_in_nodegraphs_become_objects_and_come_back(tmp_path):
+    import bpy
+    from mtlx_bridge.addon.exp.pipeline import export_materialx, imported_from
+    from mtlx_bridge.mtlx_core.model import first_difference
+    from mtlx_bridge.mtlx_core.read import read_file, read_string
+
+    reset_blender()
+    report, result = import_text(NESTED, name="nested_rig.mtlx", folder=str(tmp_path))
+    assert result is not None and report.unsupported == [], report.as_dict()
+    assert [r["name"] for r in report.lights] == ["folded", "rig/spot", "rig/inner/sun"]
+    folded = bpy.data.objects["folded"]
+    # Folded by the core's evaluator: 0.5 * 6, centimetres to metres, sRGB 0.5 to linear.
+    assert folded.data.energy == pytest.approx(4.0 * math.pi * 3.0, rel=1e-6)
+    assert tuple(folded.location) == pytest.approx((1.0, 0.0, 2.0))
+    assert folded.data.color[0] == pytest.approx(0.214041, abs=1e-5)
+    spot = bpy.data.objects["spot"].data
+    assert spot.energy == pytest.approx(4.0 * math.pi * 3.0, rel=1e-6)  # the graph's interface value
+    # An outer cosine above the inner one: MaterialX's edge is hard, at the inner cosine.
+    assert spot.spot_size == pytest.approx(2.0 * math.acos(0.8), abs=1e-6) and spot.spot_blend == 0.0
+    rig_tree = result.groups["rig"]
+    assert [s.name for s in rig_tree.interface.items_tree if s.in_out == "OUTPUT"] == ["f"]
+    assert not any(n.get("mtlx_category") in ("spot_light", "directional_light") for n in rig_tree.nodes)
+    out = tmp_path / "out.mtlx"
+    materials, groups = imported_from(report.source)
+    export_materialx(out, materials, groups, source=report.source)
+    assert first_difference(read_string(NESTED), read_file(str(out))) is None
+
+
+def test_what_is_not_exact_is_said():
+    reset_blender()
+    text = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <image name="img" type="color3"><input name="file" type="filename" value="missing.png" /></image>
+  <spot_light name="degrees" type="lightshader">
+    <input name="position" type="vector3" value="0, 0, 2" />
+    <input name="direction" type="vector3" value="0, 0, -2" />
+    <input name="color" type="color3" nodename="img" />
+    <input name="intensity" type="float" value="5" />
+    <input name="inner_angle" type="float" value="20" />
+    <input name="outer_angle" type="float" value="30" />
+  </spot_light>
+  <point_light name="unlit" type="lightshader">
+    <input name="decay_rate" type="float" value="3" />
+  </point_light>
+</materialx>
+"""
+    report, result = import_text(text, name="odd.mtlx")
+    assert result is not None
+    said = "\n".join(report.warnings)
+    assert "'color' has no constant value" in said
+    assert "direction has length 2" in said
+    assert "are compared with cosines" in said and "lights nothing" in said
+    assert "no intensity is set" in said and "no colour is set" in said
+    import bpy
+
+    assert bpy.data.objects["degrees"].data.energy == 0.0  # as dark as MaterialX's spot with these values
+    assert bpy.data.objects["unlit"].data.node_tree.nodes["decay_rate"].inputs[1].default_value == 3.0
+
+
+def test_the_option_off_makes_no_lights():
+    import bpy
+    from mtlx_bridge.addon.context import ImportOptions
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+
+    reset_blender()
+    report, result = import_materialx(str(SAMPLE), ImportOptions(lights=False))
+    assert result is not None and report.lights == [] and not bpy.data.lights
+    assert report.unsupported == []  # still no placeholder: the lights are simply not made
+
+
+@pytest.mark.parametrize(("inner", "outer", "size", "blend"), [
+    (0.95, 0.85, 2.0 * math.acos(0.85), 0.1 / 0.15),  # the usual cone
+    (0.8, 0.9, 2.0 * math.acos(0.8), 0.0),  # outer above inner: a hard edge at the inner cosine
+    (0.5, -0.5, math.pi, 0.5),  # wider than a hemisphere: Blender stops at 180 degrees
+])
+def test_spot_cone(inner, outer, size, blend):
+    from mtlx_bridge.addon.imp.lights import spot_cone
+
+    said: list[str] = []
+    got_size, got_blend, dark = spot_cone(inner, outer, said.append)
+    assert (got_size, got_blend, dark) == (pytest.approx(size), pytest.approx(blend), False)
+    assert bool(said) == (outer < 0)
+
+
+def test_the_import_operator_makes_a_rig_per_import(addon):
+    import bpy
+
+    assert bpy.ops.import_scene.materialx(filepath=str(SAMPLE)) == {"FINISHED"}
+    rig = bpy.data.collections["lights_rig"]
+    assert rig.name in bpy.context.scene.collection.children
+    assert sorted(o.data.type for o in rig.objects) == ["POINT", "SPOT", "SUN"]
+    assert bpy.ops.import_scene.materialx(filepath=str(SAMPLE)) == {"FINISHED"}  # again: a second rig beside
+    assert sorted(c.name for c in bpy.context.scene.collection.children) == ["lights_rig", "lights_rig.001"]
