@@ -416,6 +416,8 @@ class Unmapper:
             iface = next((s for s in tree.inputs() if s.identifier == src_socket), None)
             return {"interfacename": iface.name} if iface is not None else {}
         if self.generated(src):
+            if src.custom.get("mtlx_document_input"):  # a constant standing for a document-level <input>
+                return {"interfacename": src.custom["mtlx_document_input"]}
             if src.custom.get("mtlx_generated"):
                 ident = self._ports(src, src.custom).inputs.get("value")  # a generated constant's value input
                 held = src.input(ident) if ident else None

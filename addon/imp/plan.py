@@ -437,9 +437,13 @@ class Planner(DocumentScope, StringValues):
             link = LinkPlan(target.name, hop.output or self._default_output(target), to_node, to_port)
         elif isinstance(target, Output) and isinstance(target.parent, NodeGraph):
             link = LinkPlan(target.parent.name, target.name, to_node, to_port)
+        elif isinstance(target, Input) and target.parent is self.doc:
+            link = self._document_input(tree, target, to_node, to_port)  # plan_scope.py: a constant node
         elif isinstance(target, Input):
             link = LinkPlan(GROUP_INPUT, target.name, to_node, to_port)
         else:
+            link = None
+        if link is None:
             return
         tree.links.append(link)
         if port.type in FOUR_CHANNEL_TYPES:  # the 4th channel travels beside it (dropped later where it can't)

@@ -8,10 +8,23 @@ Planner's members (``_plan_members``, ``_link_port``, ``_socket``, ``resolver``,
 from __future__ import annotations
 
 from ...mtlx_core.errors import MtlxError, Severity
-from ...mtlx_core.model import Element, Node, NodeGraph, Output
+from ...mtlx_core.model import Element, Input, Node, NodeGraph, Output
 from ..context import DOCUMENT_KEY
+from ..table.recipe import recipe_for
 from . import channels
-from .plan_data import CONNECTING, GROUP_OUTPUT, MATERIAL_CATEGORIES, TreePlan, element_props
+from .plan_data import (
+    CONNECTING,
+    GROUP_INPUT,
+    GROUP_OUTPUT,
+    MATERIAL_CATEGORIES,
+    LinkPlan,
+    NodePlan,
+    TreePlan,
+    element_props,
+)
+
+# The mark of a constant node standing for a document-level <input> (exp/unmap.py writes interfacename= back).
+DOCUMENT_INPUT = "document-input"
 
 
 class DocumentScope:
@@ -78,3 +91,25 @@ class DocumentScope:
         except MtlxError as exc:
             self._issue(Severity.ERROR, exc.message, out)
             return None
+
+    def _document_input(self, tree: TreePlan, port: Input, to_node: str, to_port: str) -> LinkPlan:
+        """A link from a document-level <input> (read through interfacename): no Blender tree has an interface
+        for it (a material's has none), so a generated constant node holds its value, one per tree and input,
+        marked so that export writes the interfacename back instead of the node."""
+        name = f"{DOCUMENT_INPUT}:{port.name}"
+        if not any(n.name == name for n in tree.nodes):
+            nd = self.library.nodedefs.get(f"ND_constant_{port.type}")
+            recipe = recipe_for(nd) if nd is not None else None
+            if recipe is None:  # no constant of its type: the link stays undrawn and kept for export (builder)
+                return LinkPlan(GROUP_INPUT, port.name, to_node, to_port)
+            holder = NodePlan(name, "recipe", "constant", recipe=recipe, label=port.name,
+                              props={"mtlx_generated": DOCUMENT_INPUT, "mtlx_category": "constant",
+                                     "mtlx_nodedef": nd.name, "mtlx_document_input": port.name})
+            holder.interface, holder.interface_defaults = self._recipe_interface(nd, recipe)
+            value = self._value(port)
+            if value is not None:  # colour-managed and unit-converted as any input's value
+                value = self.converter.apply(port, value, holder.props, self.issues)
+            if value is not None:
+                holder.values["value"] = (port.type, value)
+            tree.nodes.append(holder)
+        return LinkPlan(name, "out", to_node, to_port)
