@@ -171,6 +171,8 @@ class Planner(DocumentScope, StringValues):
     def _graph_props(self, graph: NodeGraph) -> dict:
         """A compound graph's record. A light is an object, not a node (lights.py): the record keeps it, and an
         output reading it, as read, so export writes them back as they were."""
+        if not self._lights:  # nearly every document: no light to keep as read
+            return element_props(graph, self._path(graph), as_read=self._string_output_as_read)
         lit = {id(o) for o in graph.outputs() if self._reads_light(o)}
         props = element_props(graph, self._path(graph),
                               as_read=lambda c: id(c) in lit or self._string_output_as_read(c))
