@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import re
 import runpy
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -84,12 +82,6 @@ def unexpected_warnings(report) -> list[str]:
             if not ((m := _MISSING_INPUT.match(w)) and not compat.has_input(m[1], m[2]))]
 
 
-def cli(*args: str) -> subprocess.CompletedProcess:
-    """addon/cli.py run as a subprocess (what a pipeline script runs), its output captured."""
-    return subprocess.run([sys.executable, str(ROOT / "addon" / "cli.py"), *args], capture_output=True, text=True,
-                          check=False, timeout=600)
-
-
 def scene_pixels(scene):
     """The scene rendered (addon/tools/render.render), as an (height, width, 3) array."""
     import numpy as np
@@ -109,3 +101,19 @@ def reimported_pixels(path, obj, scene):
     assert result is not None and report.unsupported == [], report.as_dict()
     obj.data.materials[0] = bpy.data.materials[report.materials[0]]
     return scene_pixels(scene)
+
+
+def reopen(blend):
+    """Open a saved .blend as a user would (what the file kept, not what this process still holds); bpy."""
+    import bpy
+
+    bridge()
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    return bpy
+
+
+class ReopenedGroups:
+    """What render_output needs of a build result, from a reopened file: its node groups by name."""
+
+    def __init__(self, bpy):
+        self.groups = {g.name: g for g in bpy.data.node_groups}

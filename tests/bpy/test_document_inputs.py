@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import pytest
 
-from tests.bpy.harness import cli, import_text, reset_blender, scene_pixels
+from tests.bpy.harness import import_text, reset_blender, scene_pixels
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 
@@ -46,6 +47,6 @@ def test_document_input_feeds_the_material_and_exports_back(tmp_path):
     blend = tmp_path / "doc_inputs.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     out = tmp_path / "back.mtlx"
-    proc = cli("export", str(blend), "-o", str(out), "--material", "M")
+    proc = run_addon_cli("export", str(blend), "-o", str(out), "--material", "M")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert first_difference(read_file(out), read_string(DOC)) is None, out.read_text()

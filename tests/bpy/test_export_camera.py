@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import pytest
 
-from tests.bpy.harness import cli, reimported_pixels, reset_blender, scene_pixels
+from tests.bpy.harness import reimported_pixels, reset_blender, scene_pixels
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 
@@ -60,7 +61,7 @@ def _scene(kind: str):
 
 
 def _export(blend, out, *args: str) -> str:
-    proc = cli("export", str(blend), "-o", str(out), *args)
+    proc = run_addon_cli("export", str(blend), "-o", str(out), *args)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc.stdout + proc.stderr
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import pytest
 
-from tests.bpy.harness import cli, reimported_pixels, reset_blender, scene_pixels
+from tests.bpy.harness import reimported_pixels, reset_blender, scene_pixels
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 LOCATION, SIZE = (0.3, -0.2, 0.1), (2.0, 0.5, 1.5)
@@ -67,7 +68,7 @@ def test_generated_coordinates_export_with_the_texture_space(tmp_path):
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
 
     out = tmp_path / "generated.mtlx"
-    proc = cli("export", str(blend), "-o", str(out), "--material", "generated_mat")
+    proc = run_addon_cli("export", str(blend), "-o", str(out), "--material", "generated_mat")
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Generated" not in proc.stdout + proc.stderr, proc.stdout + proc.stderr  # nothing lost
     doc = read_file(out)
@@ -86,7 +87,7 @@ def test_generated_without_users_is_lost_with_its_reason(tmp_path):
     blend = tmp_path / "alone.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     out = tmp_path / "alone.mtlx"
-    proc = cli("export", str(blend), "-o", str(out), "--node-group", "generated_outer")
+    proc = run_addon_cli("export", str(blend), "-o", str(out), "--node-group", "generated_outer")
     assert proc.returncode == 0, proc.stderr[-3000:]
     said = proc.stdout + proc.stderr
     assert "Generated coordinates" in said and "bounding box" in said, said

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.bpy.harness import bridge, render_output
+from tests.bpy.harness import ReopenedGroups, bridge, render_output, reopen
 from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
@@ -47,21 +47,6 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return run_addon_cli(*args, cwd=cwd)
 
 
-def _reopen(blend: Path):
-    import bpy
-
-    bridge()
-    bpy.ops.wm.open_mainfile(filepath=str(blend))
-    return bpy
-
-
-class _Groups:
-    """What render_output needs of a build result, from a reopened file."""
-
-    def __init__(self, bpy):
-        self.groups = {g.name: g for g in bpy.data.node_groups}
-
-
 def test_missing_image_renders_default_and_export_keeps_file(tmp_path):
     doc = tmp_path / "missing.mtlx"
     doc.write_text(MISSING)
@@ -74,8 +59,8 @@ def test_missing_image_renders_default_and_export_keeps_file(tmp_path):
         line = next((ln for ln in proc.stderr.splitlines() if where in ln and f"'{name}' not found" in ln), None)
         assert line is not None and "`default`" in line, proc.stderr
 
-    bpy = _reopen(blend)
-    result = _Groups(bpy)
+    bpy = reopen(blend)
+    result = ReopenedGroups(bpy)
     for output, expected in (("c", (0.2, 0.4, 0.6)), ("f", (0.3, 0.3, 0.3)), ("t", (0.1, 0.5, 0.9)),
                              ("p", (0.0, 0.0, 0.0))):
         pixels = render_output(result, "G", output, size=4)
@@ -121,8 +106,8 @@ def test_nodegraph_input_defaultgeomprop_reads_texcoord(tmp_path):
     blend = tmp_path / "geomprop.blend"
     proc = _cli("import", str(doc), "-o", str(blend), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    bpy = _reopen(blend)
-    pixels = render_output(_Groups(bpy), "outer", "o", size=4)
+    bpy = reopen(blend)
+    pixels = render_output(ReopenedGroups(bpy), "outer", "o", size=4)
     for y in range(4):
         for x in range(4):
             u, v = pixels.uv_of_pixel(x, y)
@@ -155,7 +140,7 @@ def test_top_level_graph_input_defaultgeomprop_renders_texcoord(tmp_path):
     blend = tmp_path / "top.blend"
     proc = _cli("import", str(doc), "-o", str(blend), "--render", str(exr), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    bpy = _reopen(blend)
+    bpy = reopen(blend)
     image = bpy.data.images.load(str(exr))
     try:
         width, pixels = image.size[0], list(image.pixels)
@@ -211,7 +196,7 @@ def test_graph_rendered_alone_reads_document_wired_inputs(tmp_path):
         bpy.data.images.remove(image)
     assert pixels[:3] == pytest.approx(expected, abs=1e-5)
     # The render's scratch copy of the document group and its material are not left in the saved file.
-    _reopen(tmp_path / "wired.blend")
+    reopen(tmp_path / "wired.blend")
     assert not [m.name for m in bpy.data.materials]
     assert sorted(g.name for g in bpy.data.node_groups) == ["shade", "wired (document)"]
 

@@ -17,7 +17,8 @@ import math
 import numpy as np
 import pytest
 
-from tests.bpy.harness import ROOT, cli, import_text, reset_blender, scene_pixels
+from tests.bpy.harness import ROOT, import_text, reset_blender, scene_pixels
+from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
 SAMPLE = ROOT / "samples" / "lights_rig.mtlx"
@@ -31,7 +32,7 @@ def imported(tmp_path_factory):
     """The sample imported by the CLI into a .blend: (blend path, report dict)."""
     folder = tmp_path_factory.mktemp("lights")
     blend, report = folder / "rig.blend", folder / "report.json"
-    run = cli("import", str(SAMPLE), "-o", str(blend), "--report", str(report))
+    run = run_addon_cli("import", str(SAMPLE), "-o", str(blend), "--report", str(report))
     assert run.returncode == 0, run.stderr
     return blend, json.loads(report.read_text())
 
@@ -149,7 +150,7 @@ def test_export_gives_the_lights_back(imported, tmp_path):
     from mtlx_bridge.mtlx_core.read import read_file
 
     out = tmp_path / "rig.mtlx"
-    run = cli("export", str(imported[0]), "-o", str(out))
+    run = run_addon_cli("export", str(imported[0]), "-o", str(out))
     assert run.returncode == 0, run.stderr
     assert first_difference(read_file(str(SAMPLE)), read_file(str(out))) is None
 

@@ -11,8 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.bpy.harness import bridge, render_output
-from tests.bpy.test_import_images_defaults import _Groups, _reopen  # reopen a saved .blend, render its groups
+from tests.bpy.harness import ReopenedGroups, bridge, render_output, reopen
 from tests.conftest import run_addon_cli
 
 pytestmark = pytest.mark.bpy
@@ -148,14 +147,14 @@ def test_strings_resolve_at_import_and_images_load_the_folded_files(tmp_path):
     notes = [line for line in report["info"] if "string geometric property" in line]
     assert len(notes) == 2 and any("(G/uniform)" in n for n in notes) and any("(G/primvar)" in n for n in notes)
 
-    bpy = _reopen(doc.with_suffix(".blend"))
+    bpy = reopen(doc.with_suffix(".blend"))
     groups = {g.get("mtlx_name_path", g.name): g for g in bpy.data.node_groups}
     for output, (node_name, group, colour) in LOADS.items():
         image = groups[group].nodes[node_name].image
         assert image is not None, node_name
         assert os.path.samefile(bpy.path.abspath(image.filepath), tmp_path / "tex" / f"{colour}.png"), node_name
         assert tuple(image.size) == (2, 2), node_name  # the file really loaded
-        pixels = render_output(_Groups(bpy), "G", output, size=2)
+        pixels = render_output(ReopenedGroups(bpy), "G", output, size=2)
         assert _dominant(pixels.pixel(0, 0)[:3], colour), (output, pixels.pixel(0, 0))
     # The colour space of the filename input (on the graph's interface) is the image's.
     assert groups["G/inner"].nodes["img_interface"].image.colorspace_settings.name == "sRGB"
@@ -178,7 +177,7 @@ def test_document_level_string_constant_feeds_a_material(tmp_path):
     doc = _document(tmp_path, MATERIAL, "material.mtlx")
     report = _import(doc)
     assert report["unsupported"] == [] and report["warnings"] == [], report
-    bpy = _reopen(doc.with_suffix(".blend"))
+    bpy = reopen(doc.with_suffix(".blend"))
     tree = bpy.data.materials["M"].node_tree
     image = tree.nodes["albedo"].image
     assert os.path.samefile(bpy.path.abspath(image.filepath), tmp_path / "tex" / "blue.png")
