@@ -1,6 +1,6 @@
 """The geometry family, measured on the exact-colour plane: texcoord, position, normal, tangent, bitangent
 (object/world/model space), geomcolor and geompropvalue (on a plane given colour and generic attributes),
-UsdPrimvarReader (through its library graph), bump, viewdirection, blur, and the unsupported ones.
+UsdPrimvarReader (through its library graph), bump, heighttonormal, viewdirection, blur, and the unsupported ones.
 
 Spatial values are compared at the UV each pixel actually saw: the recipe's near-zero pixel filter still
 jitters samples by up to ~2e-4 in UV, and sampling is deterministic, so one render of ``texcoord`` tells every
@@ -406,11 +406,22 @@ def test_blur_passes_input_through(nodedef):
     assert_close(r.pixel(2, 2)[:3], shown(out_type, value))
 
 
-@pytest.mark.parametrize("category", ["heighttonormal"])
-def test_code_only_nodes_without_recipe_are_placeholders(category):
-    report, result = imported(graph_doc([node_xml(category, "n", "vector3", {})], "vector3"))
-    assert [u["category"] for u in report.unsupported] == [category]
-    assert result.groups["G"].nodes["n"].label == f"UNSUPPORTED {category}"
+@pytest.mark.parametrize(("slope", "scale"), [(0.0, 1.0), (2.0, 1.0), (-3.0, 4.0)])
+def test_heighttonormal_follows_documented_scale(slope, scale):
+    """MaterialX: normalize(-slope * scale / 16, 0, 1) * 0.5 + 0.5 per UV unit (a tangent-space normal, encoded).
+    Blender's Bump works per object unit and the plane spans 4 units per UV unit, so the documented Blender result
+    is normalize(-slope * scale / 64, 0, 1) * 0.5 + 0.5 (against MaterialX's OSL on a unit-speed plane: 3.9e-6 for
+    a linear height, 2.5e-3 for u * v, the derivatives' differences)."""
+    ramp = node_xml("ramplr", "h", "float", {"valuel": ("float", 0.0), "valuer": ("float", slope),
+                                             "texcoord": ("vector2", Conn("tc"))})
+    h2n = node_xml("heighttonormal", "n", "vector3", {"in": ("float", Conn("h")), "scale": ("float", scale)})
+    report, result = imported(graph_doc([TEXCOORD, ramp, h2n], "vector3"))
+    assert report.unsupported == [] and any("heighttonormal" in line for line in report.info)
+    r = render(result)
+    x = -slope * scale / 16 / 4
+    length = math.hypot(x, 1.0)
+    for px in PIXELS:
+        assert_close(r.pixel(*px)[:3], (x / length * 0.5 + 0.5, 0.5, 0.5 / length + 0.5), tol=1e-3, what=px)
 
 
 # -- npr graphs built on the geometric nodes ---------------------------------------------------------------------

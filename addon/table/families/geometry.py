@@ -1,5 +1,5 @@
-"""Geometric nodes (texcoord, position, normal, tangent, bitangent, geomcolor, geompropvalue, bump), the NPR
-view direction, and the convolution nodes.
+"""Geometric nodes (texcoord, position, normal, tangent, bitangent, geomcolor, geompropvalue, bump,
+heighttonormal), the NPR view direction, and the convolution nodes.
 
 What a one-node table can't say is left to build hooks (addon/imp/hooks.py): which UV map, colour attribute
 or named attribute to read, and which ``space`` an instance asks for. Nodes with a ``space`` string are small
@@ -125,6 +125,35 @@ def _bump(nd: NodeDef) -> Recipe | None:
                         "(equal when one UV unit spans one Blender unit); tangent and bitangent are not used")
 
 
+def _heighttonormal(nd: NodeDef) -> Recipe | None:
+    """MaterialX's heighttonormal: the tangent-space normal of the height field, normalize(-s/16 dh/du, -s/16 dh/dv,
+    1) * 0.5 + 0.5 (its shading code differentiates the height and the texcoord in screen space). Blender's Bump
+    gives the perturbed world normal normalize(N - d grad h) from the height's screen-space differences, in object
+    space; Distance = scale / 16 and that normal read in the UV tangent frame (T, normalize(N x T), N) is
+    MaterialX's where one UV unit spans one Blender unit, as for ``bump``. The texcoord input isn't read: the
+    mesh's UV map gives the frame."""
+    mul = math("mul", "MULTIPLY", {"Value_001": 1.0 / 16.0})
+    bump = bnode("bump", "ShaderNodeBump", {"Strength": 1.0}, invert=False)
+    geo = bnode("geo", "ShaderNodeNewGeometry")
+    tan = bnode("tan", "ShaderNodeTangent", direction_type="UV_MAP", uv_map="")
+    cross, unit = vmath("cross", "CROSS_PRODUCT"), vmath("unit", "NORMALIZE")
+    dots = [vmath(f"d{axis}", "DOT_PRODUCT") for axis in "xyz"]
+    comb = bnode("comb", "ShaderNodeCombineXYZ")
+    enc = vmath("enc", "MULTIPLY_ADD", {"Vector_001": (0.5, 0.5, 0.5), "Vector_002": (0.5, 0.5, 0.5)})
+    frame = [("tan", "Tangent"), ("unit", "Vector"), ("geo", "Normal")]
+    links = [(("mul", "Value"), ("bump", "Distance")), (("geo", "Normal"), ("cross", "Vector")),
+             (("tan", "Tangent"), ("cross", "Vector_001")), (("cross", "Vector"), ("unit", "Vector")),
+             (("comb", "Vector"), ("enc", "Vector"))]
+    for dot, axis, ref in zip(dots, "XYZ", frame, strict=True):
+        links += [(("bump", "Normal"), (dot.key, "Vector")), (ref, (dot.key, "Vector_001")),
+                  ((dot.key, "Value"), ("comb", axis))]
+    return recipe([mul, bump, geo, tan, cross, unit, *dots, comb, enc],
+                  {"in": [("bump", "Height")], "scale": [("mul", "Value")]}, {"out": ("enc", "Vector")}, links,
+                  exact=False, note="Blender's Bump differentiates the height in object space, MaterialX's in "
+                                    "texture space (equal when one UV unit spans one Blender unit); the UV map's "
+                                    "tangent frame stands for the texcoord input")
+
+
 def _blur(nd: NodeDef) -> Recipe | None:
     # Shader nodes can't sample an input's neighbourhood: pass `in` through rather than output a placeholder 0.
     out = port_types(nd)[1].get("out")
@@ -164,6 +193,6 @@ def register_family() -> None:
         Entry("facingratio", _none, family="geometry", doc="library nodegraph"),
         Entry("gooch_shade", _none, family="geometry", doc="library nodegraph"),
         Entry("blur", _blur, family="geometry", doc="pass-through (approximate: no neighbourhood in shaders)"),
-        Entry("heighttonormal", _none, family="geometry",
-              doc="unsupported: needs screen-space derivatives of an arbitrary input"),
+        Entry("heighttonormal", _heighttonormal, family="geometry",
+              doc="Bump's normal in the UV tangent frame, encoded (approximate, as bump)"),
     )
