@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
+from ...mtlx_core.library import Library
 from ...mtlx_core.model import NodeDef
 from ...mtlx_core.values import MtlxValueError, Value, parse_value
 from .types import SHADER_SOCKET, socket_type, to_socket_value
@@ -153,6 +154,25 @@ def ports_of(nd: NodeDef) -> tuple[dict[str, str], dict[str, str]]:
     if hit is None or hit[0] is not nd:
         hit = _PORTS[id(nd)] = (nd, port_types(nd))  # holding the nodedef keeps its id from being reused
     return hit[1]
+
+
+_DEFAULTS: dict[tuple[int, str], tuple[NodeDef, str | None, Value | None]] = {}
+
+
+def nodedef_default(library: Library, nd: NodeDef, mtype: str, name: str) -> tuple[str | None, Value | None]:
+    """An input's default as written in its nodedef (or the one it inherits), and parsed (None where it doesn't
+    parse), kept per nodedef and input: every unlinked socket of every export asks. Holding the nodedef keeps
+    its id from being reused."""
+    hit = _DEFAULTS.get((id(nd), name))
+    if hit is None or hit[0] is not nd:
+        port = library.nodedef_input(nd, name)
+        text = port.get("value") if port is not None else None
+        try:
+            parsed = parse_value(mtype, text) if text is not None else None
+        except (MtlxValueError, ValueError):
+            parsed = None
+        hit = _DEFAULTS[(id(nd), name)] = (nd, text, parsed)
+    return hit[1], hit[2]
 
 
 _TABLE: dict[str, Entry] = {}

@@ -28,7 +28,7 @@ from ...mtlx_core.model import Input, Node, NodeDef
 from ...mtlx_core.values import CLOSURE_TYPES, MtlxValueError, Value, close_values, format_value, parse_value
 from ..exp.records import GNode, GSocket, GTree, Record, SocketValue
 from . import reverse_color, reverse_textures
-from .recipe import Recipe, ports_of
+from .recipe import Recipe, nodedef_default, ports_of
 from .reverse_index import candidates, selecting_props  # noqa: F401  (selecting_props: exp/ imports it here)
 from .reverse_math import MATH_OPS, VECTOR_OPS, math_node, vector_math_node
 from .reverse_nodes import (
@@ -270,28 +270,9 @@ def expansion(node: GNode, library: Library, surface: str = "open_pbr", tree: GT
     return table_expansion(node, library)
 
 
-_DEFAULTS: dict[tuple[int, str], tuple[NodeDef, str | None, Value | None]] = {}
-
-
-def _default(library: Library, nd: NodeDef, mtype: str, name: str) -> tuple[str | None, Value | None]:
-    """An input's default as written in its nodedef (or the one it inherits), and parsed (None where it doesn't
-    parse), kept per nodedef and input: every unlinked socket of every export asks. Holding the nodedef keeps
-    its id from being reused."""
-    hit = _DEFAULTS.get((id(nd), name))
-    if hit is None or hit[0] is not nd:
-        port = library.nodedef_input(nd, name)
-        text = port.get("value") if port is not None else None
-        try:
-            parsed = parse_value(mtype, text) if text is not None else None
-        except (MtlxValueError, ValueError):
-            parsed = None
-        hit = _DEFAULTS[(id(nd), name)] = (nd, text, parsed)
-    return hit[1], hit[2]
-
-
 def _is_default(library: Library, nd: NodeDef, mtype: str, name: str, text: str) -> bool:
     """``values_equal`` of the written value and the input's default, with the default parsed once."""
-    default, parsed = _default(library, nd, mtype, name)
+    default, parsed = nodedef_default(library, nd, mtype, name)
     if default is None or text == default:
         return default is not None
     if parsed is None:

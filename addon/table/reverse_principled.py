@@ -8,10 +8,10 @@ from collections.abc import Callable
 
 from ...mtlx_core.library import Library
 from ...mtlx_core.model import NodeDef
-from ...mtlx_core.values import CLOSURE_TYPES, Value, parse_value
+from ...mtlx_core.values import CLOSURE_TYPES, Value
 from ..exp.records import GNode, SocketValue
 from . import surfaces as sf
-from .recipe import port_types
+from .recipe import nodedef_default, ports_of
 from .reverse_nodes import Expansion, Feed, Part, linked, part, sock, val
 
 # -- Principled BSDF -----------------------------------------------------------------------------------------
@@ -124,26 +124,6 @@ _PRINCIPLED_INERT: dict[str, Callable[[dict[str, SocketValue]], bool]] = {
 }
 
 
-_DEFAULTS: dict[int, tuple[NodeDef, dict[str, Value]]] = {}
-
-
-def _defaults(library: Library, nd: NodeDef) -> dict[str, Value]:
-    """The surface nodedef's parsed input defaults, kept per nodedef (every export of a Principled asks); the
-    dict is shared, callers only read it. Holding the nodedef keeps its id from being reused."""
-    hit = _DEFAULTS.get(id(nd))
-    if hit is None or hit[0] is not nd:
-        defaults = {}
-        for name in port_types(nd)[0]:
-            port = library.nodedef_input(nd, name)
-            if port is not None and port.get("value") is not None and port.type not in CLOSURE_TYPES:
-                try:
-                    defaults[name] = parse_value(port.type, port.get("value"))
-                except ValueError:
-                    continue
-        hit = _DEFAULTS[id(nd)] = (nd, defaults)
-    return hit[1]
-
-
 def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str, model: sf.SurfaceModel,
                        p: dict[str, SocketValue], values: dict[str, Value]) -> list[str]:
     """What won't come back on import: sockets the model has no input for, and values outside the domain
@@ -151,7 +131,9 @@ def _principled_checks(node: GNode, library: Library, nd: NodeDef, category: str
     out = []
     if node.props.get("distribution", "MULTI_GGX") != "MULTI_GGX":
         out.append(f"Principled distribution {node.props['distribution']} comes back as Multiscatter GGX")
-    inputs, memo = {**_defaults(library, nd), **values}, {}  # sf.to_principled, one memo for all the targets
+    defaults = {name: v for name, mtype in ports_of(nd)[0].items()
+                if mtype not in CLOSURE_TYPES and (v := nodedef_default(library, nd, mtype, name)[1]) is not None}
+    inputs, memo = {**defaults, **values}, {}  # sf.to_principled, one memo for all the targets
     back = {k: v for k, e in model.targets.items() if (v := sf.evaluate(e, inputs, memo)) is not None}
     own = {s.identifier: s.value for s in node.inputs if not s.links}
     for s in node.inputs:
