@@ -53,6 +53,7 @@ from ...mtlx_core.model import Document, Element, Node, NodeDef, NodeGraph, Outp
 from ...mtlx_core.resolve import Resolver
 from ...mtlx_core.values import MtlxValueError, Value, parse_value
 from ...mtlx_core.write import to_string
+from .plan_data import CONNECTING
 
 # MaterialX category -> (its nodedef, the Blender light type).
 LIGHTS: dict[str, tuple[str, str]] = {
@@ -93,13 +94,6 @@ def is_light(node: Element, nodedef: NodeDef | None) -> bool:
     return entry is not None and nodedef is not None and nodedef.name == entry[0]
 
 
-def light_nodes(doc: Document, library: Library) -> list[Node]:
-    """The document's lights in document order: document-level nodes and nodes of compound nodegraphs at any
-    depth. A light inside a definition's implementation belongs to that definition's instances; it is left to
-    the node trees. ``library``: a view with the document's own definitions (``Library.with_document``)."""
-    return [n for n in _candidates(doc) if is_light(n, library.match(n))]
-
-
 def _candidates(doc: Document) -> list[Node]:
     """Nodes of a light's category where lights are planned, before matching them to nodedefs."""
     found: list[Node] = []
@@ -121,12 +115,15 @@ def has_lights(doc: Document) -> bool:
 def plan_lights(doc: Document, library: Library) -> tuple[list[LightPlan], list[Issue]]:
     """A LightPlan for every light of the document, and what the conversion has to say (warnings name the
     light; nothing here is an error: a light that can't be read exactly is still made)."""
-    if not has_lights(doc):
+    candidates = _candidates(doc)
+    if not candidates:
         return [], []  # the common case, without an evaluator (it copies the library's tables)
     evaluator = Evaluator(doc, library)
     lib = evaluator.library
     issues: list[Issue] = []
-    plans = [_plan_one(node, lib.match(node), evaluator, issues) for node in light_nodes(doc, lib)]
+    # a light inside a definition's graph belongs to its instances (not a candidate); a node of a light's
+    # category must match the light's own nodedef (``lib``: the library with the document's definitions)
+    plans = [_plan_one(node, nd, evaluator, issues) for node in candidates if is_light(node, nd := lib.match(node))]
     issues += [i for i in evaluator.issues if i not in issues]
     return plans, issues
 
@@ -147,8 +144,7 @@ def _plan_one(node: Node, nodedef: NodeDef, evaluator: Evaluator, issues: list[I
     intensity = float(read("intensity"))
     for name, what in (("intensity", "intensity"), ("color", "colour")):
         port = node.input(name)
-        if port is None or not any(a in port.attrs for a in ("value", "nodename", "nodegraph", "interfacename",
-                                                                  "output")):
+        if port is None or not any(a in port.attrs for a in (*CONNECTING, "value")):
             warn(f"no {what} is set: MaterialX's renderers use 0, so the light is dark")
     if min(color) < 0.0:
         warn(f"negative colour {color} is clamped to 0 (a Blender light's colour can't be negative)")
@@ -282,5 +278,5 @@ def record_as_read(props: dict, graph: NodeGraph, made_object: Callable[[Node], 
     props["mtlx_children"] = json.dumps(layout)
 
 
-__all__ = ["EEVEE_NOTE", "LIGHTS", "LightPlan", "has_lights", "is_light", "light_nodes", "plan_lights", "reads_light",
+__all__ = ["EEVEE_NOTE", "LIGHTS", "LightPlan", "has_lights", "is_light", "plan_lights", "reads_light",
            "record_as_read", "spot_cone"]

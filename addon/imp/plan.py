@@ -457,16 +457,11 @@ class Planner(DocumentScope, StringValues):
     def _negative_colour(self, tree: TreePlan, node: NodePlan, port: Port, value: tuple) -> None:
         """Blender colour sockets clamp a written value at 0, but a link carries any value: a colour with a
         negative channel is fed by a generated constant node (marked, so export folds it back into the value)."""
-        nd = self.library.nodedefs.get("ND_constant_vector3")
-        recipe = recipe_for(nd) if nd is not None else None
-        if recipe is None:
+        holder = self._constant_node(f"{node.name}.{port.name}", "vector3", tuple(value[:3]), "negative-colour")
+        if holder is None:
             self._issue(Severity.WARNING, f"negative colour {value} is clamped to 0 by Blender", port)
             node.values[port.name] = (port.type, value)
             return
-        holder = NodePlan(f"{node.name}.{port.name}", "recipe", "constant", recipe=recipe, interface=port_types(nd),
-                          values={"value": ("vector3", tuple(value[:3]))},
-                          props={"mtlx_generated": "negative-colour", "mtlx_category": "constant",
-                                 "mtlx_nodedef": nd.name})
         tree.nodes.append(holder)
         tree.links.append(LinkPlan(holder.name, "out", node.name, port.name))
 

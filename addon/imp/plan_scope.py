@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ...mtlx_core.errors import MtlxError, Severity
 from ...mtlx_core.model import Element, Input, Node, NodeGraph, Output
+from ...mtlx_core.values import Value
 from ..context import DOCUMENT_KEY
 from ..table.recipe import recipe_for
 from . import channels
@@ -98,14 +99,10 @@ class DocumentScope:
         marked so that export writes the interfacename back instead of the node."""
         name = f"{DOCUMENT_INPUT}:{port.name}"
         if not any(n.name == name for n in tree.nodes):
-            nd = self.library.nodedefs.get(f"ND_constant_{port.type}")
-            recipe = recipe_for(nd) if nd is not None else None
-            if recipe is None:  # no constant of its type: the link stays undrawn and kept for export (builder)
+            holder = self._constant_node(name, port.type, None, DOCUMENT_INPUT, mtlx_document_input=port.name)
+            if holder is None:  # no constant of its type: the link stays undrawn and kept for export (builder)
                 return LinkPlan(GROUP_INPUT, port.name, to_node, to_port)
-            holder = NodePlan(name, "recipe", "constant", recipe=recipe, label=port.name,
-                              props={"mtlx_generated": DOCUMENT_INPUT, "mtlx_category": "constant",
-                                     "mtlx_nodedef": nd.name, "mtlx_document_input": port.name})
-            holder.interface, holder.interface_defaults = self._recipe_interface(nd, recipe)
+            holder.label = port.name
             value = self._value(port)
             if value is not None:  # colour-managed and unit-converted as any input's value
                 value = self.converter.apply(port, value, holder.props, self.issues)
@@ -113,3 +110,17 @@ class DocumentScope:
                 holder.values["value"] = (port.type, value)
             tree.nodes.append(holder)
         return LinkPlan(name, "out", to_node, to_port)
+
+    def _constant_node(self, name: str, mtype: str, value: Value | None, mark: str, **props: str) -> NodePlan | None:
+        """A generated ``constant`` of ``mtype`` holding ``value`` (its nodedef default when None), marked
+        ``mtlx_generated`` so that export folds it back; None where this type's constant has no recipe."""
+        nd = self.library.nodedefs.get(f"ND_constant_{mtype}")
+        recipe = recipe_for(nd) if nd is not None else None
+        if recipe is None:
+            return None
+        holder = NodePlan(name, "recipe", "constant", recipe=recipe,
+                          props={"mtlx_generated": mark, "mtlx_category": "constant", "mtlx_nodedef": nd.name, **props})
+        holder.interface, holder.interface_defaults = self._recipe_interface(nd, recipe)
+        if value is not None:
+            holder.values["value"] = (mtype, value)
+        return holder
