@@ -71,9 +71,8 @@ def attach_camera(trees: Trees, camera_of: Callable[[], CameraView | None]) -> l
         used = [o for o in ("Camera", "Window") if _used(node, o) and (o == "Camera" or view.window_rows)]
         if not used:
             continue  # Window alone, through a panoramic camera: lost, with its reason
-        where = f"material '{tree.name}'" if tree.kind == "material" else f"node group '{tree.name}'"
-        warnings.append(f"{where}: Texture Coordinate '{node.name}': {' and '.join(used)} coordinates written for "
-                        f"camera '{view.name}' as it stands at frame {view.frame} ({view.resolution[0]} x "
+        warnings.append(f"{tree.where()}: Texture Coordinate '{node.name}': {' and '.join(used)} coordinates "
+                        f"written for camera '{view.name}' as it stands at frame {view.frame} ({view.resolution[0]} x "
                         f"{view.resolution[1]}); MaterialX has no camera, so they don't follow it when it moves")
     return warnings
 

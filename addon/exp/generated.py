@@ -49,7 +49,7 @@ def rewrite_generated(trees: Trees, spaces_of: Callable[[], tuple[dict[str, list
         if not space_list or not _reads_generated(tree):
             continue
         if len(space_list) > 1:
-            warnings.append(f"{_where(tree)}: its users' texture spaces differ; Generated coordinates are written "
+            warnings.append(f"{tree.where()}: its users' texture spaces differ; Generated coordinates are written "
                             f"for the first (location {_fmt(space_list[0][0])}, size {_fmt(space_list[0][1])})")
         _rewrite(tree, space_list[0])
         rewritten = True
@@ -146,10 +146,6 @@ def _texcoord(name: str, location: tuple[float, float]) -> GNode:
     return GNode(name, TEXCOORD, location=(location[0] - 200.0, location[1]),
                  props={"object": None, "from_instancer": False},
                  outputs=[GSocket(o, o, "VECTOR") for o in _TEXCOORD_OUTPUTS])
-
-
-def _where(tree: GTree) -> str:
-    return f"material '{tree.name}'" if tree.kind == "material" else f"node group '{tree.name}'"
 
 
 def _fmt(v: tuple[float, ...]) -> str:

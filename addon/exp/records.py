@@ -95,6 +95,10 @@ class GTree:
     def output_named(self, name: str) -> GInterfaceSocket | None:
         return next((s for s in self.interface if s.in_out == "OUTPUT" and s.name == name), None)
 
+    def where(self) -> str:
+        """The tree as a warning names it: "material 'M'" or "node group 'G'"."""
+        return f"material '{self.name}'" if self.kind == "material" else f"node group '{self.name}'"
+
 
 Trees = dict[str, GTree]  # gathered trees: material trees keyed "material:<name>", groups by datablock name
 
