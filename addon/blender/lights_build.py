@@ -4,7 +4,8 @@ Every light has radius 0 (a Sun angle 0), as MaterialX's are points and directio
 node tree that gives MaterialX's falloff (imp/lights.py: measured exact in Cycles): Light Falloff's Constant output
 (strength * d^2) over ``(Linear + 1) ** decay_rate`` as the Emission's strength, so Cycles' 1/d^2 becomes
 1/(d + 1)^decay_rate. Blender lights point along their local -Z: the object is turned so -Z is the direction the
-MaterialX light travels (``to_track_quat``), Y kept as up where it can be.
+MaterialX light travels (``to_track_quat``), Y kept as up where it can be. pbrlib's ``light`` already falls off as
+1/d^2 in MaterialX: it gets no tree, and sits at the origin (it has no position; said in ``info``).
 """
 
 from __future__ import annotations
@@ -31,8 +32,12 @@ def build_rig(plans: list[LightPlan], ctx: ImportContext, report: ImportReport) 
     count = len(report.lights)
     made = f"{count} lights imported as objects" if count != 1 else "1 light imported as an object"
     report.info.append(f"{made} in collection '{rig.name}'")
-    if any(p.blender_type != "SUN" for p in plans):
+    if any(p.decay_rate is not None and p.blender_type != "SUN" for p in plans):
         report.info.append(EEVEE_NOTE)
+    placed = [p.name_path for p in plans if p.category == "light"]
+    if placed:
+        report.info.append(f"{', '.join(placed)}: MaterialX's light has no position of its own (the renderer "
+                           "places it); imported as a point light at the origin")
     return rig
 
 
@@ -70,7 +75,8 @@ def _light_object(plan: LightPlan, made: list) -> bpy.types.Object:
     else:
         data.shadow_soft_size = 0.0  # a point: MaterialX's lights have no size
         data.use_soft_falloff = False
-        _falloff_tree(data, plan.decay_rate)
+        if plan.decay_rate is not None:  # pbrlib's light falls off as Blender's do: no tree
+            _falloff_tree(data, plan.decay_rate)
     if plan.blender_type == "SPOT":
         data.spot_size = plan.spot_size
         data.spot_blend = plan.spot_blend

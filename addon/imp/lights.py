@@ -1,10 +1,11 @@
 """MaterialX lights as Blender light objects: the plan (no bpy); ``addon/blender/lights_build.py`` builds them.
 
-``point_light``, ``directional_light`` and ``spot_light`` (MaterialX's ``libraries/lights``) are not shader nodes
-in Blender but objects: each one in the document (at document level or in a compound nodegraph, any depth)
-becomes a POINT (radius 0), SUN (angle 0) or SPOT (radius 0) light in a collection named after the document, and
-no node in any tree. Their element stays in the import's source record (export starts from it), and a graph's
-record keeps the light and an output reading it as read (``record_as_read``), so export writes them back unchanged.
+``point_light``, ``directional_light`` and ``spot_light`` (MaterialX's ``libraries/lights``), and pbrlib's ``light``,
+are not shader nodes in Blender but objects: each one in the document (at document level or in a compound nodegraph,
+any depth) becomes a POINT (radius 0), SUN (angle 0) or SPOT (radius 0) light in a collection named after the
+document, and no node in any tree. Their element stays in the import's source record (export starts from it), and a
+graph's record keeps the light and an output reading it as read (``record_as_read``), so export writes them back
+unchanged.
 
 What the inputs mean comes from MaterialX's only definition of these nodes, its hardware shading code
 (``lights/genglsl/mx_*_light.glsl``; MSL and Slang are the same): the light gives ``color * intensity`` times an
@@ -31,6 +32,16 @@ the spot within 2e-4 at its edge). Without it the sample's lights (samples/light
 2.8 times too bright; with it they agree with the formula within 6.6e-7 (point), 4.7e-7 (sun) and 6.0e-5 (spot,
 relative, at every pixel above 1e-3 of the peak; tests/bpy/test_lights.py). Eevee ignores light node trees: it
 rendered the point light as ``intensity * cos / (pi d^2)`` within 1.3% (the import says so in ``info``).
+
+pbrlib's ``light`` (``ND_light``: edf, intensity, exposure) has no position of its own: MaterialX's renderers bind
+one (``HwLightNode`` reads ``light.position``; its own test rig, ``TestSuite/lights/light_compound_test.mtlx``, wraps
+it in a definition whose ``position`` input they set). Its emission is ``edf / (distance * distance) * intensity *
+pow(2, exposure)`` (``HwLightNode``; MDL's ``mx_light`` scales its EDF by ``intensity * pow(2, exposure)`` too),
+and no edf means no light. So it becomes a POINT at the origin (radius 0, said in ``info``), coloured by its
+``uniform_edf``'s colour (folded; any other EDF, or a colour that is not constant, is warned about and white) with
+power ``4 pi * intensity * 2^exposure`` and no node tree: Blender's own 1/d^2 is MaterialX's here. Measured in
+Cycles with the object moved above the plane (samples/edf_light.mtlx, 16x16): within 1.4e-6 relative at every
+pixel; Eevee (no tree to ignore) within 3.0% per pixel, mean ratio 1.0006.
 
 Inputs are read as the core's evaluator reads them (``mtlx_core.evaluate``): colours into the working space,
 distances into meters, a connection folded when it is constant; one that is not is warned about and the input
@@ -60,6 +71,7 @@ LIGHTS: dict[str, tuple[str, str]] = {
     "point_light": ("ND_point_light", "POINT"),
     "directional_light": ("ND_directional_light", "SUN"),
     "spot_light": ("ND_spot_light", "SPOT"),
+    "light": ("ND_light", "POINT"),  # pbrlib's: an EDF the renderer places (see plan_edf_light)
 }
 Warn = Callable[[str], None]
 MIN_SPOT_SIZE = math.radians(1.0)  # Blender's smallest spot_size (RNA hard minimum)
@@ -82,7 +94,8 @@ class LightPlan:
     direction: tuple[float, float, float] | None = None  # unit vector the light travels along (SUN, SPOT)
     color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     energy: float = 0.0  # SUN: irradiance in W/m^2; POINT/SPOT: power in W (4 pi * intensity)
-    decay_rate: float = 2.0  # POINT/SPOT: MaterialX's falloff exponent, built into the light's node tree
+    # POINT/SPOT: MaterialX's falloff exponent, built into the light's node tree; None: Blender's own 1/d^2
+    decay_rate: float | None = 2.0
     spot_size: float = MAX_SPOT_SIZE / 2
     spot_blend: float = 0.0
     record: dict[str, str] = field(default_factory=dict)  # custom properties for the object (what it came from)
@@ -140,6 +153,8 @@ def _plan_one(node: Node, nodedef: NodeDef, evaluator: Evaluator, issues: list[I
     plan = LightPlan(node.name, node.name_path, category, LIGHTS[category][1],
                      record={"mtlx_name_path": node.name_path, "mtlx_category": category,
                              "mtlx_nodedef": nodedef.name})
+    if category == "light":
+        return plan_edf_light(plan, node, read, evaluator, warn)
     color = tuple(float(c) for c in read("color"))
     intensity = float(read("intensity"))
     for name, what in (("intensity", "intensity"), ("color", "colour")):
@@ -164,6 +179,51 @@ def _plan_one(node: Node, nodedef: NodeDef, evaluator: Evaluator, issues: list[I
         if dark:
             plan.energy = 0.0
     return plan
+
+
+def plan_edf_light(plan: LightPlan, node: Node, read: Callable[[str], Value], evaluator: Evaluator,
+                   warn: Warn) -> LightPlan:
+    """pbrlib's ``light``: a point at the origin (it has no position: the renderer places it) emitting its EDF
+    times ``intensity * 2^exposure`` with Blender's own inverse square (MaterialX's ``HwLightNode``: ``edf /
+    (distance * distance) * intensity * pow(2, exposure)``; MDL's ``mx_light`` scales the same way). A
+    ``uniform_edf``'s colour becomes the light's colour, folded by the evaluator; another EDF, or a colour that
+    is not constant, is said and the light is white. Not built: an Emission graph in the light's node tree for a
+    colour that varies (it would instance the colour's group, which the build hands ``build_rig`` no handle to;
+    Eevee would ignore it anyway)."""
+    plan.decay_rate = None  # already Blender's 1/d^2: no node tree, so Eevee renders it as Cycles does
+    plan.energy = 4.0 * math.pi * float(read("intensity")) * 2.0 ** float(read("exposure"))
+    edf = _edf_node(node.input("edf"), evaluator.resolver)
+    if edf is None:
+        warn("no edf is connected: MaterialX's light emits nothing without one, so the light is dark")
+        plan.energy = 0.0
+        return plan
+    edf_def = evaluator.library.match(edf)
+    if edf.category != "uniform_edf" or edf_def is None:
+        warn(f"its EDF '{edf.name}' is a {edf.category}: only a uniform_edf's colour is read, the light is a "
+             "white point (approximate)")
+        return plan
+    color = tuple(float(c) for c in _input_value(edf, edf_def, "color", evaluator, warn))
+    if min(color) < 0.0:
+        warn(f"negative colour {color} is clamped to 0 (a Blender light's colour can't be negative)")
+        color = tuple(max(c, 0.0) for c in color)
+    plan.color = color  # type: ignore[assignment]
+    plan.record["mtlx_edf"] = edf.name_path
+    return plan
+
+
+def _edf_node(port: Port | None, resolver: Resolver) -> Node | None:
+    """The EDF node a light's ``edf`` input reads, through graph outputs and interface inputs."""
+    for _ in range(MAX_HOPS):
+        if port is None:
+            return None
+        try:
+            hop = resolver.step(port)
+        except MtlxError:
+            return None
+        if hop is None or isinstance(hop.element, Node):
+            return hop.element if hop is not None else None
+        port = hop.element if isinstance(hop.element, Port) else None
+    return None
 
 
 def _input_value(node: Node, nodedef: NodeDef, name: str, evaluator: Evaluator, warn: Warn) -> Value:
@@ -278,5 +338,5 @@ def record_as_read(props: dict, graph: NodeGraph, made_object: Callable[[Node], 
     props["mtlx_children"] = json.dumps(layout)
 
 
-__all__ = ["EEVEE_NOTE", "LIGHTS", "LightPlan", "has_lights", "is_light", "plan_lights", "reads_light",
-           "record_as_read", "spot_cone"]
+__all__ = ["EEVEE_NOTE", "LIGHTS", "LightPlan", "has_lights", "is_light", "plan_edf_light", "plan_lights",
+           "reads_light", "record_as_read", "spot_cone"]

@@ -286,3 +286,128 @@ def test_the_import_operator_makes_a_rig_per_import(addon):
     assert sorted(o.data.type for o in rig.objects) == ["POINT", "SPOT", "SUN"]
     assert bpy.ops.import_scene.materialx(filepath=str(SAMPLE)) == {"FINISHED"}  # again: a second rig beside
     assert sorted(c.name for c in bpy.context.scene.collection.children) == ["lights_rig", "lights_rig.001"]
+
+
+# -- pbrlib's light: an EDF the renderer places ------------------------------------------------------------------
+EDF_SAMPLE = ROOT / "samples" / "edf_light.mtlx"
+# What the sample's lights must become: colour (the uniform_edf's, folded) and intensity * 2^exposure.
+EDF_LIGHTS = {"warm_lamp": ((1.0, 0.6, 0.3), 2.0 * 2.0 ** 1.5), "cool_lamp": ((0.2, 0.4, 0.5), 5.0)}
+# Where the test places them (MaterialX's light has none of its own): above the plane, off its centre.
+EDF_PLACES = {"warm_lamp": (0.3, -0.2, 1.1), "cool_lamp": (-0.5, 0.4, 0.7)}
+
+
+@pytest.fixture(scope="module")
+def edf_imported(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("edf_lights")
+    blend, report = folder / "edf.blend", folder / "report.json"
+    run = run_addon_cli("import", str(EDF_SAMPLE), "-o", str(blend), "--report", str(report))
+    assert run.returncode == 0, run.stderr
+    return blend, json.loads(report.read_text())
+
+
+def test_the_edf_light_is_a_point_light_at_the_origin(edf_imported):
+    import bpy
+
+    blend, report = edf_imported
+    assert report["lights"] == [{"name": n, "type": "light", "blender_object": n} for n in EDF_LIGHTS]
+    assert report["unsupported"] == [] and report["warnings"] == [], report
+    assert "2 lights imported as objects in collection 'edf_light'" in report["info"]
+    assert any("has no position of its own" in line and "warm_lamp, cool_lamp" in line for line in report["info"])
+    assert not any(line.startswith("Eevee") for line in report["info"])  # Blender's own falloff: no light tree
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    try:
+        assert sorted(o.name for o in bpy.data.collections["edf_light"].objects) == sorted(EDF_LIGHTS)
+        for name, (color, strength) in EDF_LIGHTS.items():
+            obj = bpy.data.objects[name]
+            assert obj.data.type == "POINT" and tuple(obj.location) == (0.0, 0.0, 0.0)
+            assert tuple(obj.data.color) == pytest.approx(color, abs=1e-6)
+            assert obj.data.energy == pytest.approx(4.0 * math.pi * strength, rel=1e-6)
+            assert obj.data.shadow_soft_size == 0.0 and obj["mtlx_category"] == "light"
+            tree = obj.data.node_tree
+            assert tree is None or "decay_rate" not in tree.nodes
+    finally:
+        reset_blender()
+
+
+def test_the_edf_light_renders_as_materialx_defines_it(edf_imported):
+    """MaterialX's HwLightNode: edf / d^2 * intensity * 2^exposure, through a Lambertian BSDF (cos / pi)."""
+    import bpy
+    from mtlx_bridge.addon.tools.render import setup_recipe_scene
+
+    bpy.ops.wm.open_mainfile(filepath=str(edf_imported[0]))
+    try:
+        scene = setup_recipe_scene(bpy.data.materials["white_diffuse"], size=SIZE, samples=1)
+        scene.cycles.light_sampling_threshold = 0.0
+        rig = bpy.data.collections["edf_light"]
+        scene.collection.children.link(rig)
+        centres = -1.0 + 2.0 * (np.arange(SIZE) + 0.5) / SIZE
+        x, y = np.meshgrid(centres, centres)
+        points = np.stack([x, y, np.zeros_like(x)], axis=-1)
+        for name, (color, strength) in EDF_LIGHTS.items():
+            for obj in rig.objects:
+                obj.hide_render = obj.name != name
+            rig.objects[name].location = EDF_PLACES[name]
+            to_light = np.asarray(EDF_PLACES[name]) - points
+            distance = np.linalg.norm(to_light, axis=-1, keepdims=True)
+            expected = (np.asarray(color) * strength / distance ** 2 * (to_light[..., 2:3] / distance) / math.pi)
+            got = scene_pixels(scene)
+            relative = np.abs(got - expected) / expected
+            assert relative.max() < 1e-4, (name, relative.max())
+    finally:
+        reset_blender()
+
+
+def test_the_edf_light_comes_back_on_export(edf_imported, tmp_path):
+    from mtlx_bridge.mtlx_core.model import first_difference
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    out = tmp_path / "edf.mtlx"
+    run = run_addon_cli("export", str(edf_imported[0]), "-o", str(out))
+    assert run.returncode == 0, run.stderr
+    assert first_difference(read_file(str(EDF_SAMPLE)), read_file(str(out))) is None
+
+
+EDF_ODD = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <light name="no_edf" type="lightshader" />
+  <conical_edf name="cone" type="EDF"><input name="color" type="color3" value="1, 0, 0" /></conical_edf>
+  <light name="conical" type="lightshader"><input name="edf" type="EDF" nodename="cone" /></light>
+  <image name="img" type="color3"><input name="file" type="filename" value="missing.png" /></image>
+  <uniform_edf name="textured" type="EDF"><input name="color" type="color3" nodename="img" /></uniform_edf>
+  <light name="varying" type="lightshader"><input name="edf" type="EDF" nodename="textured" /></light>
+  <nodegraph name="rig">
+    <input name="gain" type="float" value="2" />
+    <uniform_edf name="e" type="EDF"><input name="color" type="color3" value="0.5, 0.5, 0.5" /></uniform_edf>
+    <light name="inside" type="lightshader">
+      <input name="edf" type="EDF" nodename="e" />
+      <input name="exposure" type="float" interfacename="gain" />
+    </light>
+    <output name="o" type="lightshader" nodename="inside" />
+  </nodegraph>
+</materialx>
+"""
+
+
+def test_what_the_edf_light_cannot_read_is_said(tmp_path):
+    import bpy
+    from mtlx_bridge.mtlx_core.model import first_difference
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    reset_blender()
+    report, result = import_text(EDF_ODD, name="odd_edf.mtlx", folder=str(tmp_path))
+    assert result is not None and report.unsupported == [], report.as_dict()
+    assert [r["name"] for r in report.lights] == ["no_edf", "conical", "varying", "rig/inside"]
+    said = "\n".join(report.warnings)
+    assert "no edf is connected" in said and "is a conical_edf" in said and "'color' has no constant value" in said
+    assert bpy.data.objects["no_edf"].data.energy == 0.0
+    assert tuple(bpy.data.objects["conical"].data.color) == (1.0, 1.0, 1.0)  # white, said
+    assert bpy.data.objects["conical"].data.energy == pytest.approx(4.0 * math.pi)  # intensity 1, exposure 0
+    inside = bpy.data.objects["inside"].data
+    assert inside.energy == pytest.approx(4.0 * math.pi * 4.0) and tuple(inside.color) == pytest.approx((0.5,) * 3)
+    assert [s.name for s in result.groups["rig"].interface.items_tree if s.in_out == "OUTPUT"] == []
+    from mtlx_bridge.addon.exp.pipeline import export_materialx, imported_from
+
+    out = tmp_path / "out.mtlx"
+    materials, groups = imported_from(report.source)
+    export_materialx(out, materials, groups, source=report.source)
+    assert first_difference(read_file(str(tmp_path / "odd_edf.mtlx")), read_file(str(out))) is None

@@ -13,10 +13,9 @@ Decisions (each Entry's doc repeats its own):
   scales the base by the top's albedo complement, 1 - albedo(top); adding keeps both lobes visible and
   overestimates the base by albedo(top) (a few % for a dielectric coat; wrong for an opaque top). A VDF base
   (the interior medium) is kept on the Add Shader, where Cycles ignores volume closures in a surface.
-- Lights: point_light, directional_light and spot_light become Blender light objects, not nodes (the import's
-  imp/lights.py; their entries here have no recipe, which a light inside a definition's graph still meets). ``light``
-  (pbrlib) builds a light shader from an EDF for geometry or a locator the document doesn't name; a material can only
-  emit (use an EDF), so it stays unsupported.
+- Lights: point_light, directional_light, spot_light and pbrlib's ``light`` (an EDF, intensity and exposure, which
+  the renderer places: a point at the origin) become Blender light objects, not nodes (the import's imp/lights.py;
+  their entries here have no recipe, which a light inside a definition's graph still meets).
 - Lama* nodes, glossiness_anisotropy and open_pbr_anisotropy expand from their nodegraphs (no entry here);
   add/multiply/mix closures belong to the math family, convert to the colour family.
 """
@@ -325,8 +324,6 @@ def _layer(nd: NodeDef) -> Recipe | None:
 
 _APPROX_DIFFUSE = "Blender's diffuse is energy-compensated Oren-Nayar (EON)"
 _LIGHT_OBJECT = "imported as Blender light objects (imp/lights.py), no node; in a definition's graph: unsupported"
-_LIGHT_SHADER = ("a light shader from an EDF, for geometry or a locator the document doesn't name: Blender lights "
-                 "are objects and a material can only emit through an EDF")
 
 
 def register_family() -> None:
@@ -385,9 +382,8 @@ def register_family() -> None:
                                          fixed={"Emission Coefficients": (0.0, 0.0, 0.0)}),
               doc="Volume Coefficients, Henyey-Greenstein: same coefficients"),
         Entry("layer", _layer, doc="Add Shader (approximation, see module doc)"),
-        Entry("light", _unsupported(_LIGHT_SHADER), doc=_LIGHT_SHADER),
         *(Entry(cat, _unsupported(_LIGHT_OBJECT), doc=_LIGHT_OBJECT) for cat in
-          ("point_light", "directional_light", "spot_light")),
+          ("light", "point_light", "directional_light", "spot_light")),
         *utility_entries(),
     ]
     register(*(Entry(e.category, e.recipe, e.doc, "shading", e.tags) for e in entries))
