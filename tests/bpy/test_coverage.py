@@ -23,17 +23,18 @@ from tests.bpy.harness import bridge
 pytestmark = pytest.mark.bpy
 FOLDERS = ("stdlib", "pbrlib", "bxdf")
 SHIPPED_MATERIALX = "1.39.5"
-# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders): 774 and 201 mapped
+# Measured on MaterialX 1.39.5's libraries (779 nodedefs in 204 categories in these folders): all 779 and 204 since
+# pbrlib's light is a light object (imp/lights.py); 778 and 203 since worleynoise2d/3d vector3 build MaterialX's
+# cell search and flake2d/3d are Voronoi flakes (approximate: families/noise.py, families/flake.py); 774 and 201
 # since heighttonormal reads Bump in the UV tangent frame (approximate, as bump); 773 and 200 since a closure
 # times a colour is weighted by the colour's luminance (approximate: multiply_bsdfC/edfC/vdfC, and lama_conductor /
-# lama_generalized_schlick through them); 768 and 198
-# since string and filename values resolve at plan time (imp/strings.py: constant, dot, geompropvalueuniform and
-# UsdPrimvarReader string/filename); 760 and 197 since matrices travel as rows of sockets (all 49 matrix nodedefs)
-# and hextiledimage/hextilednormalmap map;
+# lama_generalized_schlick through them); 768 and 198 since string and filename values resolve at plan time
+# (imp/strings.py: constant, dot, geompropvalueuniform and UsdPrimvarReader string/filename); 760 and 197 since
+# matrices travel as rows of sockets (all 49 matrix nodedefs) and hextiledimage/hextilednormalmap map;
 # 708 and 190 since the 4th channel's companion sockets; 627 and 178 since the noise family; 587 and 166 before.
 # Raise these as mapping families land; never lower them.
-MIN_MAPPED_NODEDEFS = 774
-MIN_MAPPED_CATEGORIES = 201
+MIN_MAPPED_NODEDEFS = 779
+MIN_MAPPED_CATEGORIES = 204
 MIN_NODEDEF_COVERAGE = 0.97
 MIN_CATEGORY_COVERAGE = 0.95
 

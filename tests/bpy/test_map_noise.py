@@ -197,3 +197,27 @@ def test_graphs_built_on_noise_expand(category):
     out_type = nd.outputs()[0].type
     report, _ = imported(graph_doc([node_xml(category, "n", out_type, {}, nd.name)], out_type))
     assert not report.unsupported, report.unsupported
+
+
+# Worley vector3 is MaterialX's cell search in nodes on another hash (families/noise.py _worley_search): measured
+# over ~400 cells, the means of F1, F2, F3 within 0.015 of MaterialX's and their spreads within 0.01.
+WORLEY3_SCALE, WORLEY3_SIZE = 40.0, 32
+WORLEY3_MEAN, WORLEY3_STD = 0.03, 0.02
+
+
+@pytest.mark.parametrize("jitter", [1.0, 0.6])
+@pytest.mark.parametrize("nodedef", ["ND_worleynoise2d_vector3", "ND_worleynoise3d_vector3"])
+def test_worley_vector3_orders_and_distributes_like_materialx(nodedef, jitter):
+    """F1 <= F2 <= F3 at every pixel, and the three distances have MaterialX's distribution."""
+    import numpy as np
+
+    nd = library().nodedefs[nodedef]
+    inputs = {"jitter": ("float", jitter)}
+    _report, result = imported(_doc(nd, inputs, WORLEY3_SCALE))
+    r = render(result, WORLEY3_SIZE)
+    uvs = measured_uvs(WORLEY3_SIZE)
+    got = np.array([r.pixel(*px)[:3] for px in uvs])
+    want = np.array([expected(nd, inputs, uv, WORLEY3_SCALE) for uv in uvs.values()])
+    assert (got[:, 0] <= got[:, 1]).all() and (got[:, 1] <= got[:, 2]).all()
+    assert np.abs(got.mean(0) - want.mean(0)).max() <= WORLEY3_MEAN, (got.mean(0), want.mean(0))
+    assert np.abs(got.std(0) - want.std(0)).max() <= WORLEY3_STD, (got.std(0), want.std(0))

@@ -137,8 +137,8 @@ def test_native_is_the_default(tmp_path):
 
 
 def test_placeholder_becomes_osl_and_exports_back(tmp_path):
-    """worleynoise3d vector3 has no native recipe (Blender's Voronoi has no third distance): a placeholder when
-    native, a Script node with "osl"; either way export gives the node back."""
+    """worleynoise3d vector3 is approximate natively (MaterialX's cell search on another hash) and exact as a
+    Script node with "osl"; export gives the node back."""
     text = """<?xml version="1.0"?>
 <materialx version="1.39">
   <nodegraph name="G">

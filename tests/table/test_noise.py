@@ -46,12 +46,12 @@ def test_exact_recipes_are_the_float_noises_and_the_two_channel_fbm():
             "ND_fractal3d_vector2FA"} <= exact
 
 
-def test_declined_variants_are_worley_vector3():
-    """The color4/vector4 variants map since their 4th channel has a companion socket (families/channel4.py)."""
-    declined = {name for name, (_nd, r) in _recipes().items() if r is None}
-    expected = {name for name, (nd, _r) in _recipes().items()
-                if nd.node.startswith("worley") and _out(nd) == "vector3"}
-    assert declined == expected and declined
+def test_every_noise_variant_maps():
+    """The color4/vector4 variants map since their 4th channel has a companion socket (families/channel4.py);
+    worley vector3 since its cell search is built in nodes (approximate)."""
+    assert not {name for name, (_nd, r) in _recipes().items() if r is None}
+    worley3 = [r for name, (nd, r) in _recipes().items() if nd.node.startswith("worley") and _out(nd) == "vector3"]
+    assert worley3 and not any(r.exact for r in worley3)
 
 
 def test_approximate_recipes_state_their_bound():

@@ -132,9 +132,9 @@ def test_the_plan_pass_turns_approximate_and_placeholder_nodes_into_osl_nodes():
 def test_native_leaves_the_plan_alone():
     plan, ctx, lines, converted = _plan(DOC, "native")
     nodes = {n.name: n for n in plan.tree("G").nodes}
-    assert (nodes["n"].kind, nodes["w"].kind) == ("recipe", "placeholder")
+    assert (nodes["n"].kind, nodes["w"].kind) == ("recipe", "recipe")  # worley vector3: approximate natively
     assert lines == [] and converted == [] and "osl_shaders" not in ctx.cache
-    assert [u["name_path"] for u in plan.unsupported] == ["G/w"]
+    assert plan.unsupported == []
 
 
 COLOUR_NOISE = """<?xml version="1.0"?>

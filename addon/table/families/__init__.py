@@ -2,7 +2,8 @@
 
 import importlib
 
-FAMILIES = ("math", "math_more", "color", "color_more", "geometry", "texture", "hextile", "noise", "shading", "matrix")
+FAMILIES = ("math", "math_more", "color", "color_more", "geometry", "texture", "hextile", "noise", "flake", "shading",
+            "matrix")
 
 
 def load_all() -> None:

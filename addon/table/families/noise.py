@@ -22,9 +22,11 @@ The rest is approximate, as each recipe's note says, with the error measured the
   jitters about the cell centre, Blender from its corner): the same distribution of distances, other points.
   Style 1 (solid cells) is the Voronoi cell colour. Blender clamps Randomness to [0, 1].
 
+* worleynoise2d/3d vector3: Blender's Voronoi has no third-nearest distance, so MaterialX's 3x3(x3) cell search
+  is built in nodes (_worley_search has its cost and measured error).
+
 The color4/vector4 variants are built in channel4.py: these 3-channel recipes, and the float one at MaterialX's
-offset for the 4th channel (exact, on the companion socket of types.py). Declined (placeholder): worleynoise
-vector3, whose third-nearest distance Blender's Voronoi doesn't compute.
+offset for the 4th channel (exact, on the companion socket of types.py).
 
 fBm: Detail is the octave count minus one; a count of 0 or less gives 0, as MaterialX's loop does. Blender clamps
 Detail to [0, 15], so more than 16 octaves are cut at 16. Lacunarity 2 (any power of two) is exact; for others
@@ -41,6 +43,8 @@ from __future__ import annotations
 
 from ....mtlx_core.model import NodeDef
 from ..recipe import BNode, Entry, Recipe, bnode, math, mix, port_types, recipe, register, vmath
+from ..recipe_builder import RecipeBuilder
+from ..surface_exprs import I
 
 FAMILY = "noise"
 # MaterialX's offsets of the 2nd fBm channel (mtlx_core/noise.py FRACTAL_OFFSET), as vector socket values.
@@ -60,6 +64,10 @@ CELL_NOTE = ("White Noise of the cell: uniform in [0, 1] per unit cell like Mate
 WORLEY_NOTE = ("Voronoi F1/F2 with MaterialX's jitter box: distances have MaterialX's distribution, but the "
                "feature points are others (measured max |diff| 0.75 for distances, 0.99 for solid cells; at most "
                f"{WORLEY_BOUND:g}); jitter outside [0, 1] is clamped")
+WORLEY3_NOTE = ("MaterialX's 3x3(x3) cell search in nodes (F1 <= F2 <= F3, its jitter) on White Noise's hash of "
+                "the cells: the distances' distribution is MaterialX's (means within 0.015), the feature points "
+                f"are others (measured max |diff| 0.89 2D, 0.81 3D; at most {WORLEY_BOUND:g}); solid cells: the "
+                "Voronoi cell colour, jitter clamped to [0, 1]")
 
 
 def _point_input(dims: int) -> str:
@@ -159,8 +167,10 @@ def _worley(dims: int):
 
     def pick(nd: NodeDef) -> Recipe | None:
         out = port_types(nd)[1].get("out")
+        if out == "vector3":
+            return _worley_search(nd, dims)
         if out not in ("float", "vector2"):
-            return None  # vector3: Blender has no third-nearest distance
+            return None
         point = _point_input(dims)
         nodes = [math("half", "MULTIPLY_ADD", {"Value_001": 0.5, "Value_002": -0.5}), vmath("at", "ADD"),
                  _voronoi("f1", dims, "F1"), math("solid", "COMPARE", {"Value_001": 1.0, "Value_002": 0.0}),
@@ -181,6 +191,63 @@ def _worley(dims: int):
         return recipe(nodes, inputs, {"out": "out.Result_Vector"}, links, exact=False, note=WORLEY_NOTE)
 
     return pick
+
+
+_FAR = 100.0  # "no distance yet": above any distance a 3x3(x3) search can find (at most 2 * sqrt(3) * 1.5)
+
+
+def _worley_search(nd: NodeDef, dims: int) -> Recipe:
+    """worleynoise2d/3d vector3: MaterialX's own search, in nodes, for the three smallest distances.
+
+    Blender's Voronoi has no third-nearest distance, so this walks MaterialX's 3x3 (2D) or 3x3x3 (3D) cells
+    around floor(p) as mx_worley_noise_vector3 does, with the feature point at cell + (h - 0.5) * jitter + 0.5
+    (MaterialX's jitter, not clamped) and h the White Noise colour of the cell (MaterialX hashes the integer
+    cell; Blender's Voronoi hashes it with PCG, which no node exposes, so these points are neither MaterialX's
+    nor Voronoi's). Each cell's distance d is inserted into (F1, F2, F3) in one step,
+    F' = min(F, max(d, (-far, F1, F2))), which keeps F1 <= F2 <= F3 exactly. 8 nodes per cell (Vector Math
+    add, White Noise, multiply-add, distance; Separate, Combine, max, min): 79 nodes in 2D, 223 in 3D. The
+    recipe machinery has no nested groups, so the cell step can't be one group reused 27 times. Cost in Eevee
+    (bench/eevee.py --only, one tile, Mesa's software OpenGL): 110 s for the run with the 3D recipe against 92 s
+    with the Voronoi-based float one and 89 s with the 2D recipe, so about 18 s more shader compile; Eevee agrees
+    with Cycles within 8e-4 (its half-float film).
+
+    Measured on 32 x 32 pixels over ~400 cells against the core's port (jitter 1 and 0.6): per-pixel max |diff|
+    0.89 (2D) / 0.72 (3D) (bench/fidelity.py at 16 px against MaterialX's OSL: 0.35 / 0.81); the means of F1,
+    F2, F3 within 0.015 of MaterialX's and their standard deviations within 0.01; F1 <= F2 <= F3 at every pixel.
+    Style 1 (MaterialX's cellnoise at the nearest point, i.e. that cell's hash) is the colour of Voronoi F1 on
+    p + (jitter - 1) / 2, as in the float and vector2 recipes: cells of the same size and jitter, but not the
+    cells the distances come from (tracking the nearest cell would cost 2 more nodes per cell); max |diff| 0.99,
+    channel means within 0.04.
+    """
+    b = RecipeBuilder(nd, input_defaults=False)
+    point = I(_point_input(dims))
+    jitter = b.combine([I("jitter"), I("jitter"), I("jitter") if dims == 3 else 0.0])
+    cell = b.vmath("FLOOR", point)
+    local = b.vmath("SUBTRACT", point, cell)
+    # base = 0.5 - jitter / 2 - local, so that the point's offset from p in the cell at `off` is
+    # h * jitter + base + off (z stays 0 in 2D: the jitter's z and the constant's are 0).
+    centre = (0.5, 0.5, 0.5 if dims == 3 else 0.0)
+    base = b.vmath("SUBTRACT", b.vmath("MULTIPLY_ADD", jitter, tuple(-c for c in centre), centre), local)
+    offsets = [(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in ((-1, 0, 1) if dims == 3 else (0,))]
+    best: tuple[str, str] | None = None
+    for off in offsets:
+        at = b.vmath("ADD", cell, tuple(float(o) for o in off))
+        hashed = (b.node("ShaderNodeTexWhiteNoise", {"noise_dimensions": f"{dims}D"}, Vector=at), "Color")
+        moved = b.vmath("MULTIPLY_ADD", hashed, jitter, base)
+        dist = b.vmath("DISTANCE", moved, tuple(-float(o) for o in off), output="Value")
+        if best is None:
+            best = b.vmath("MAXIMUM", dist, (-_FAR, _FAR, _FAR))
+            continue
+        f1, f2, _f3 = b.separate(best, 3)
+        below = b.combine([-_FAR, f1, f2])
+        best = b.vmath("MINIMUM", best, b.vmath("MAXIMUM", dist, below))
+    shift = b.math("MULTIPLY_ADD", I("jitter"), 0.5, -0.5)
+    voronoi = b.node("ShaderNodeTexVoronoi", {"voronoi_dimensions": f"{dims}D", "feature": "F1",
+                                              "distance": "EUCLIDEAN", "normalize": False},
+                     {"Scale": 1.0}, Vector=b.vmath("ADD", point, shift), Randomness=I("jitter"))
+    solid = b.math("COMPARE", I("style"), 1.0, 0.0)
+    out = b.mix("vector3", solid, best, (voronoi, "Color"))
+    return b.recipe({"out": out}, exact=False, note=WORLEY3_NOTE)
 
 
 def register_family() -> None:
