@@ -2,11 +2,17 @@
 
 The document is bench/common.py's nested one: N nodes spread over nested graphs of `--per-graph` nodes each
 (default: 5,000 nodes in 50 graphs, 10 chains nested 5 deep). Two floors build exactly the same node groups,
-interface sockets, nodes, links and values with bpy and no MaterialX work at all, innermost groups first:
+interface sockets, nodes (named as the import names them: after their MaterialX elements), links and values with
+bpy and no MaterialX work at all, innermost groups first:
 
-- plain: one bpy call per thing, in the order a script would write them (a node, its values, its link);
+- plain: one bpy call per thing, in the order a script would write them (a node, its name, its values, its link);
 - bulk: bpy's cheaper paths, as our builder takes them: every interface before any group node, values in one
   ``inputs.foreach_set`` per node, enum writes that change nothing skipped, links after the tree's nodes.
+
+A node's name is part of what the import makes (scripts find nodes by their MaterialX names; export writes them),
+and bpy makes each name write update the whole tree like any other property write (about 40 us a node in these
+100-node trees), so the floors pay for it too. The plain floor is also timed without the names, to show what
+they cost.
 
 Ours is read + upgrade + validate + plan + build. Its ratio to the plain floor is the figure of merit (goal
 <= 1.1x, the median of alternating runs); the ratio to the bulk floor says what is left above bpy's own cost.
@@ -35,8 +41,9 @@ def _children(spec: list) -> dict[str, str]:
     return {parent: path for path, parent, _, _ in spec if parent is not None}
 
 
-def raw_build(spec: list) -> None:
-    """The plain floor: the same groups, nodes and links with one bpy call each, innermost first."""
+def raw_build(spec: list, names: bool = True) -> None:
+    """The plain floor: the same groups, nodes and links with one bpy call each, innermost first (``names``:
+    named as the import names them)."""
     import bpy
 
     groups: dict[str, object] = {}
@@ -51,10 +58,14 @@ def raw_build(spec: list) -> None:
         child_node = None
         if has_child:
             child_node = g.nodes.new("ShaderNodeGroup")
+            if names:
+                child_node.name = _leaf(child_of[path])
             child_node.node_tree = groups[child_of[path]]
             g.links.new(gin.outputs[0], child_node.inputs[0])
         for i, cat in enumerate(cats):
             n = g.nodes.new("ShaderNodeMath")
+            if names:
+                n.name = f"n{i}"
             n.operation = "MULTIPLY" if cat == "multiply" else "ADD"
             n.inputs[1].default_value = 1.0001 if cat == "multiply" else 0.001
             if i == 0:
@@ -64,6 +75,10 @@ def raw_build(spec: list) -> None:
             prev = n
         g.links.new(prev.outputs[0], gout.inputs[0])
         groups[path] = g
+
+
+def _leaf(path: str) -> str:
+    return path.rsplit("/", 1)[-1]
 
 
 def raw_build_bulk(spec: list) -> None:
@@ -87,11 +102,13 @@ def raw_build_bulk(spec: list) -> None:
         links = []
         if has_child:
             child_node = nodes.new("ShaderNodeGroup")
+            child_node.name = _leaf(child_of[path])
             child_node.node_tree = groups[child_of[path]]
             links.append((source, child_node.inputs[0]))
             source = child_node.outputs[0]
-        for cat in cats:
+        for i, cat in enumerate(cats):
             n = nodes.new("ShaderNodeMath")
+            n.name = f"n{i}"
             if cat == "multiply":  # ADD is the default
                 n.operation = "MULTIPLY"
             n.inputs.foreach_set("default_value", (0.5, 1.0001 if cat == "multiply" else 0.001, 0.5))
@@ -117,11 +134,12 @@ def _ours(path: Path, warnings: list[str] | None = None) -> Callable[[], None]:
 def compare(label: str, path: Path, spec: list, repeat: int) -> dict[str, list[tuple[float, float]]]:
     """Alternating runs of ours and both floors (the order rotates each round, so no side always goes first)."""
     sides: dict[str, Callable[[], None]] = {"ours": _ours(path), "plain": lambda: raw_build(spec),
-                                            "bulk": lambda: raw_build_bulk(spec)}
+                                            "bulk": lambda: raw_build_bulk(spec),
+                                            "unnamed": lambda: raw_build(spec, names=False)}
     runs: dict[str, list[tuple[float, float]]] = {k: [] for k in sides}
     names = list(sides)
     for r in range(repeat):
-        for name in names[r % 3:] + names[:r % 3]:
+        for name in names[r % len(names):] + names[:r % len(names)]:
             runs[name].append(measured(sides[name], fresh_scene=True))
     _print(label, runs)
     return runs
@@ -134,10 +152,10 @@ def _print(label: str, runs: dict[str, list[tuple[float, float]]]) -> None:
     n = len(runs["ours"])
     print(f"{label} ({n} alternating runs; {load_average()})")
     for name, what in (("ours", "ours (read + validate + plan + build)"), ("plain", "raw bpy, plain calls"),
-                       ("bulk", "raw bpy, bulk paths")):
+                       ("bulk", "raw bpy, bulk paths"), ("unnamed", "raw bpy, plain calls, nodes unnamed")):
         print(f"  {what:38s} median wall {med(name, 0):7.3f} s  cpu {med(name, 1):7.3f} s   "
               f"best wall {min(t[0] for t in runs[name]):7.3f} s")
-    for floor in ("plain", "bulk"):
+    for floor in ("plain", "bulk", "unnamed"):
         print(f"  ratio ours / {floor:5s}: wall {med('ours', 0) / med(floor, 0):.2f}x  "
               f"cpu {med('ours', 1) / med(floor, 1):.2f}x" + ("   (goal <= 1.1x)" if floor == "plain" else ""))
 

@@ -80,6 +80,7 @@ class Planner(DocumentScope, StringValues):
                                                  list[Issue]]] = {}
         self._paths: dict[int, str] = {}  # id(element) -> its name path (_path)
         self._depths: dict[int, int] = {}  # id(element) -> its depth (_depth)
+        self._graph_records: dict[int, dict] = {}  # id(graph) -> its record, as _graph_props made it
         self._matched: dict[int, NodeDef | None] = {}  # id(node) -> its nodedef (_match)
         self._default_outputs: dict[int, str] = {}  # id(node) -> the output a link without output= reads
         self._graph_keys: dict[int, str] = {}
@@ -169,15 +170,20 @@ class Planner(DocumentScope, StringValues):
                 tree.nodes.append(self._plan_node(tree, el))
 
     def _graph_props(self, graph: NodeGraph) -> dict:
-        """A compound graph's record. A light is an object, not a node (lights.py): the record keeps it, and an
-        output reading it, as read, so export writes them back as they were."""
-        if not self._lights:  # nearly every document: no light to keep as read
-            return element_props(graph, self._path(graph), as_read=self._string_output_as_read)
-        lit = {id(o) for o in graph.outputs() if self._reads_light(o)}
-        props = element_props(graph, self._path(graph),
-                              as_read=lambda c: id(c) in lit or self._string_output_as_read(c))
-        record_as_read(props, graph, self._scene_light)
-        return props
+        """A compound graph's record (a copy of its own: the group tree and the group node instancing it both
+        take one, and passes edit them apart). A light is an object, not a node (lights.py): the record keeps it,
+        and an output reading it, as read, so export writes them back as they were."""
+        props = self._graph_records.get(id(graph))
+        if props is None:
+            if not self._lights:  # nearly every document: no light to keep as read
+                props = element_props(graph, self._path(graph), as_read=self._string_output_as_read)
+            else:
+                lit = {id(o) for o in graph.outputs() if self._reads_light(o)}
+                props = element_props(graph, self._path(graph),
+                                      as_read=lambda c: id(c) in lit or self._string_output_as_read(c))
+                record_as_read(props, graph, self._scene_light)
+            self._graph_records[id(graph)] = props
+        return dict(props)
 
     def _scene_light(self, el: Node) -> bool:
         """A MaterialX light outside any definition: the import makes it a light object, no node."""
