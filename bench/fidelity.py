@@ -1,7 +1,7 @@
 """Reference-render fidelity: MaterialX's own OSL in Cycles against our native translation, node by node.
 
     .venv/bin/python bench/fidelity.py --out DIR [--subset] [--size 8] [--only ND_a,ND_b] [--part P]
-                                     [--reference-library core|pypi]
+                                     [--documents GLOB[,GLOB]] [--reference-library core|pypi]
 
 Three answers for every document, at every pixel of one measuring scene (fidelity_lib.Instrument: the UV plane,
 Emission, EXR, no denoising; pixel -> UV by RenderResult.uv_of_pixel):
@@ -10,8 +10,8 @@ Emission, EXR, no denoising; pixel -> UV by RenderResult.uv_of_pixel):
 2. our native Blender translation (``import_materialx``), its group output rendered through Emission;
 3. MaterialX's reference: the document flattened by our flattener, loaded by PyMaterialX, its OSL generated from
    the definitions our core loads (Blender's bundled 1.39.3 library), bridged to Cycles (texcoord, tangent and
-   bitangent from the UV map, view direction, image orientation and filtering, unclamped colour parameters: see
-   fidelity_lib) and rendered by a Cycles script node (OSL on CPU).
+   bitangent from the UV map, view direction, image orientation, address modes and filtering, unclamped colour
+   parameters: see fidelity_lib) and rendered by a Cycles script node (OSL on CPU).
 
 Coverage: every library nodedef whose outputs are all float, color3/4 or vector2/3/4, alone in a one-node
 document with seeded non-trivial inputs; when it has no spatial input of its own, its main input is driven by
@@ -36,6 +36,7 @@ one: Cycles links carry three floats); ``mean_err`` is the mean absolute native-
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import math
 import os
@@ -691,15 +692,15 @@ def prepare_document(path: Path, folder: Path) -> tuple[Path, list[str], tuple[s
 
 
 def run(out: Path, subset: bool, size: int, only: list[str], reference_library: str = "core",
-        parts: str = "all") -> dict:
+        parts: str = "all", documents: str = "") -> dict:
     runner = Runner(size, reference_library)
     try:
-        return _run(runner, out, subset, only, parts)
+        return _run(runner, out, subset, only, parts, documents)
     finally:
         shutil.rmtree(runner.work, ignore_errors=True)
 
 
-def _run(runner: Runner, out: Path, subset: bool, only: list[str], parts: str) -> dict:
+def _run(runner: Runner, out: Path, subset: bool, only: list[str], parts: str, pattern: str = "") -> dict:
     lib = runner.lib
     memo: dict = {}
     nodedefs = value_nodedefs(lib)
@@ -742,9 +743,12 @@ def _run(runner: Runner, out: Path, subset: bool, only: list[str], parts: str) -
         documents += sorted(CORPUS.rglob("*.mtlx"))
     elif not only:
         report["not_compared"][str(CORPUS)] = "corpus folder absent: skipped"
+    if pattern:  # --documents: names (relative to the repository or the corpus) or file names matching a glob
+        documents = [p for p in documents if any(fnmatch.fnmatch(n, g) for g in pattern.split(",")
+                                                 for n in (p.name, p.stem, _doc_name(p)))]
     sphere_cases: list[tuple] = []  # (key, document, material, include folders)
     for path in [] if only or parts not in ("all", "documents") else documents:
-        name = str(path.relative_to(ROOT) if path.is_relative_to(ROOT) else path.relative_to(CORPUS))
+        name = _doc_name(path)
         outputs, materials, why = document_targets(path)
         print(f"  document {name}", file=sys.stderr, flush=True)
         if why:
@@ -774,6 +778,10 @@ def _run(runner: Runner, out: Path, subset: bool, only: list[str], parts: str) -
     report["coverage"] = report["summary"]["coverage"]
     contact_sheet(report, runner, out)
     return report
+
+
+def _doc_name(path: Path) -> str:
+    return str(path.relative_to(ROOT) if path.is_relative_to(ROOT) else path.relative_to(CORPUS))
 
 
 def spheres(runner: Runner, cases: list[tuple]) -> dict[str, dict]:
@@ -836,18 +844,53 @@ def instrument_check(runner: Runner, nodedefs: dict) -> dict:
     uv = np.array([[runner.inst.uv_of_pixel(x, y) for x in range(runner.inst.size)] for y in range(runner.inst.size)])
     out: dict = {"pixel_filter_width": runner.inst.scene.cycles.filter_width if runner.inst.scene else None}
     try:
-        mxdoc = runner.ref.load(text)
-        for bridged in (False, True):
-            src = runner.ref.source(mxdoc, "G/out", bridge=bridged)
-            got = runner.inst.render(runner.inst.osl_material(runner.ref.oso(src)), osl=True)[..., :2]
+        for bridged, got in _without_and_with(runner, text, "bridge", 2).items():
             key = "osl_texcoord_bridged_vs_uv" if bridged else "osl_texcoord_parametric_vs_uv"
             out[key] = float(np.abs(got - uv).max())
     except ReferenceError_ as exc:
         out["note"] = str(exc)
+    out.update(_texture_wrap_check(runner))
     for name in ("ND_texcoord_vector2", "ND_position_vector3", "ND_normal_vector3", "ND_tangent_vector3",
                  "ND_bitangent_vector3"):
         if name in nodedefs:
             out[name] = {k: nodedefs[name].get(k) for k in ("eval_vs_native", "native_vs_osl", "eval_vs_osl")}
+    return out
+
+
+def _without_and_with(runner: Runner, text: str, bridge: str, channels: int) -> dict[bool, np.ndarray]:
+    """The reference of a one-graph document's ``G/out`` rendered without and with one bridge (``bridge``: the
+    keyword of Reference.source that switches it)."""
+    mxdoc = runner.ref.load(text)
+    out = {}
+    for bridged in (False, True):
+        src = runner.ref.source(mxdoc, "G/out", **{bridge: bridged})
+        out[bridged] = runner.inst.render(runner.inst.osl_material(runner.ref.oso(src)), osl=True)[..., :channels]
+    return out
+
+
+def _texture_wrap_check(runner: Runner) -> dict:
+    """Prove the image-lookup bridge: a 3x3 tiledimage (periodic lookups out to uv 2.25) through MaterialX's OSL
+    with and without fidelity_textures.bridge_textures, against the evaluator. Cycles' OSL ignores the wrap modes, so
+    without the bridge every lookup outside [0, 1] reads black (measured max error 0.89 on bpy 5.3.1, 3e-6 bridged)."""
+    from mtlx_bridge.mtlx_core.evaluate import Evaluator
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    text = ('<?xml version="1.0"?>\n<materialx version="1.39">\n  <nodegraph name="G">\n'
+            f'    <tiledimage name="t" type="color3"><input name="file" type="filename" value="{TEXTURE}" />'
+            '<input name="uvtiling" type="vector2" value="3, 3" /></tiledimage>\n'
+            '    <output name="out" type="color3" nodename="t" />\n  </nodegraph>\n</materialx>\n')
+    path = runner.tmp / "instrument_tiledimage.mtlx"
+    path.write_text(text)
+    expected = runner._evaluate(Evaluator(read_file(path), runner.lib), "G/out", Answers("color3"))
+    out: dict = {}
+    before = runner.inst.snapshot()
+    try:
+        for bridged, got in _without_and_with(runner, text, "textures", 3).items():
+            key = "osl_tiledimage_bridged_vs_eval" if bridged else "osl_tiledimage_unbridged_vs_eval"
+            out[key] = float(np.abs(got - expected).max()) if expected is not None else None
+    except ReferenceError_ as exc:
+        out["tiledimage_note"] = str(exc)
+    runner.inst.release(before)
     return out
 
 
@@ -934,6 +977,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", default="", help="comma-separated nodedef names; skips documents and closures")
     parser.add_argument("--part", choices=("all", "nodedefs", "documents", "closures"), default="all",
                         help="run one part only (debugging)")
+    parser.add_argument("--documents", default="", metavar="GLOB[,GLOB]",
+                        help="only the samples/corpus documents whose file name, stem or relative path matches")
     parser.add_argument("--reference-library", choices=("core", "pypi"), default="core",
                         help="definitions the reference generates from: the core's library (default) or PyPI's")
     parser.add_argument("--sphere-worker", type=Path, help=argparse.SUPPRESS)  # child process of spheres()
@@ -942,7 +987,7 @@ def main(argv: list[str] | None = None) -> int:
         return sphere_worker(args.sphere_worker)
     args.out.mkdir(parents=True, exist_ok=True)
     report = run(args.out, args.subset, args.size, [n for n in args.only.split(",") if n], args.reference_library,
-                 args.part)
+                 args.part, args.documents)
     (args.out / "report.json").write_text(json.dumps(report, indent=1, sort_keys=False))
     s = report["summary"]
     print(f"coverage {s['coverage']} of {s['value_nodedefs']} value nodedefs; exact {s['exact_nodedefs']}, "

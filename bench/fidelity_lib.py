@@ -13,6 +13,11 @@ texcoord, position, tangent and bitangent through both paths, see ``fidelity.py`
 - ``I`` (viewdirection) points from the surface to the viewer in Cycles' OSL, against the OSL spec: negated.
 - image lookups: OSL's ``texture()`` has t = 0 at the image top, so the generator's ``fileTextureVerticalFlip``
   option is set, as any OSL host of MaterialX must; and lookups get a zero filter width (no mip blur).
+- address modes and filter type: Cycles' OSL ``texture()`` ignores ``"swrap"``/``"twrap"`` and ``"interp"`` (measured
+  on bpy 5.3.1: any wrap mode reads black outside [0, 1], st = 1.0 reads half the edge texel, "closest" filters
+  linearly), so a tiled, clamped or scaled lookup read 0 where MaterialX's OSL means the tile or the edge. The image
+  functions' lookups become ``mx_fid_texture``: MaterialX's address modes and filter applied to texel indices, each
+  texel read at its centre (where Cycles' bilinear lookup is exact). See bench/fidelity_textures.py.
 - colour parameters become Color sockets of the script node, which clamp at 0: they travel as vectors instead.
 
 The measuring plane is the recipe plane with its vertices moved to (u, v, 0) and the camera framing the same UV
@@ -33,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 from common import ROOT, load_bridge  # noqa: F401 - the benches' one loader; this folder is first on sys.path
+from fidelity_textures import bridge_textures, image_sizes
 from png_writer import encode_png
 
 OSL_UV = "mx_fid_uv"  # an unused parameter fed by a UV Map node, so that Cycles exports the UV attribute
@@ -157,8 +163,9 @@ class Reference:
             mx.flattenFilenames(doc, search)
         return doc
 
-    def source(self, doc, element_path: str, bridge: bool = True) -> str:
-        """The pixel-stage OSL for one output (or material node), bridged to the Cycles mesh."""
+    def source(self, doc, element_path: str, bridge: bool = True, textures: bool = True) -> str:
+        """The pixel-stage OSL for one output (or material node), bridged to the Cycles mesh (``textures``: also
+        MaterialX's address modes and filter for image lookups, which need each image's size)."""
         element = doc.getDescendant(element_path)
         if element is None:
             raise ReferenceError_(f"PyMaterialX finds no element '{element_path}'")
@@ -167,7 +174,9 @@ class Reference:
             shader = self.generator.generate(name, element, self._context())
         except Exception as exc:
             raise ReferenceError_(f"MaterialX's OSL generator fails: {exc}") from None
-        return bridge_source(shader.getSourceCode(self.gen_shader.PIXEL_STAGE), name, bridge)
+        src = shader.getSourceCode(self.gen_shader.PIXEL_STAGE)
+        sizes = image_sizes(src) if bridge and textures else None
+        return bridge_source(src, name, bridge, sizes)
 
     def oso(self, source: str) -> Path:
         """The compiled shader for a source, compiled at most once per content in this run's cache folder."""
@@ -188,15 +197,19 @@ class Reference:
         return oso
 
 
-def bridge_source(src: str, shader_name: str, bridge: bool = True) -> str:
+def bridge_source(src: str, shader_name: str, bridge: bool = True,
+                  sizes: dict[str, tuple[int, int]] | None = None) -> str:
     """Bridge generated OSL to a Cycles mesh and expose its output as plain colour/float outputs.
 
     Cycles makes sockets of plain parameters only, so a struct output (vector2, vector4, color4) becomes
     ``mx_fid_rgb`` (first three channels, vector2 with z = 0) and ``mx_fid_a`` (the 4th), added to the signature.
     A closure output is left as it is. ``bridge=False`` keeps OSL's parametric coordinates (to show the need).
+    ``sizes`` (image file -> width, height) bridges image lookups too (fidelity_textures); None leaves them.
     """
     if bridge:
         src = _bridge_geometry(src)
+        if sizes is not None:
+            src = bridge_textures(src, sizes)
     return _expose_output(_unclamped_colours(src, shader_name), shader_name)
 
 

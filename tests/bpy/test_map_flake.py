@@ -128,6 +128,47 @@ def test_flake_normals_spread_with_roughness_as_materialx(measured):
     assert spread == sorted(spread) and spread[0] < 2.0 < 20.0 < spread[-1], angles
 
 
+ROUND_TRIP = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <nodegraph name="paint">
+    <input name="grain" type="float" value="0.02" />
+    <flake2d name="flakes" type="multioutput">
+      <input name="size" type="float" interfacename="grain" />
+      <input name="coverage" type="float" value="0.35" />
+    </flake2d>
+    <flake3d name="deep" type="multioutput">
+      <input name="roughness" type="float" value="0.3" />
+    </flake3d>
+    <worleynoise3d name="cells" type="vector3">
+      <input name="jitter" type="float" value="0.8" />
+    </worleynoise3d>
+    <output name="sparkle" type="float" nodename="flakes" output="rand" />
+    <output name="tilt" type="vector3" nodename="deep" output="flakenormal" />
+    <output name="dist" type="vector3" nodename="cells" />
+  </nodegraph>
+</materialx>
+"""
+
+
+def test_flakes_and_worley_vector3_round_trip_through_a_saved_blend(tmp_path):
+    """What a pipeline does: the CLI imports into a .blend (native recipes, no placeholder), the CLI exports the
+    saved file, and the document comes back."""
+    from tests.conftest import run_addon_cli
+
+    sys.path.insert(0, str(ROOT))
+    from mtlx_core.model import first_difference
+    from mtlx_core.read import read_file
+
+    doc, blend, report, out = (tmp_path / n for n in ("paint.mtlx", "paint.blend", "report.json", "back.mtlx"))
+    doc.write_text(ROUND_TRIP)
+    run = run_addon_cli("import", str(doc), "-o", str(blend), "--report", str(report))
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert json.loads(report.read_text())["unsupported"] == []
+    run = run_addon_cli("export", str(blend), "-o", str(out))
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert first_difference(read_file(str(doc)), read_file(str(out))) is None, out.read_text()
+
+
 def main(argv: list[str]) -> int:
     import runpy
 
