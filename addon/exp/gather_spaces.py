@@ -1,13 +1,16 @@
 """What export needs from Blender beside the node trees: the texture spaces of the exported materials' users
-(for exp/generated.py, which writes Generated coordinates as object-space position) and the scene camera (for
-exp/camera_coords.py, which writes Camera and Window coordinates through its matrices)."""
+(for exp/generated.py, which writes Generated coordinates as object-space position), the scene camera (for
+exp/camera_coords.py, which writes Camera and Window coordinates through its matrices) and the imported light
+objects (for exp/light_edits.py, which writes what was edited on them)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
+from ..context import SOURCE_KEY
 from .camera_coords import CameraView, camera_rows, window_rows
 from .generated import Space
+from .light_edits import LightState
 
 
 def texture_spaces(materials: Iterable) -> tuple[dict[str, list[Space]], list[str]]:
@@ -67,3 +70,34 @@ def scene_camera() -> CameraView | None:
     return CameraView(name, scene.frame_current, (render.resolution_x, render.resolution_y),
                       camera_rows([list(row) for row in view]),
                       None if panoramic else window_rows([list(row) for row in projection @ view]))
+
+
+def light_states(source: str | None) -> dict[str, LightState]:
+    """The light objects an import made from the source record ``source``, by the name path of their MaterialX
+    light. Objects are read as their location, rotation, scale and parents make them, from ``matrix_basis`` (a
+    file saved right after a scripted move can still hold the old ``matrix_world``); constraints and drivers are
+    not evaluated."""
+    import bpy
+    from mathutils import Vector
+
+    states: dict[str, LightState] = {}
+    if not source:
+        return states
+    for obj in bpy.data.objects:
+        path = obj.get("mtlx_name_path")
+        if obj.type != "LIGHT" or obj.get(SOURCE_KEY) != source or not path:
+            continue
+        world, holder = obj.matrix_basis.copy(), obj
+        while holder.parent is not None:
+            world = holder.parent.matrix_basis @ holder.matrix_parent_inverse @ world
+            holder = holder.parent
+        data = obj.data
+        tree = getattr(data, "node_tree", None)
+        decay = tree.nodes.get("decay_rate") if tree is not None else None
+        states[path] = LightState(
+            obj.name, tuple(map(float, world.translation)),
+            tuple(map(float, (world.to_3x3() @ Vector((0.0, 0.0, -1.0))).normalized())),
+            tuple(map(float, data.color)), float(data.energy),
+            float(decay.inputs[1].default_value) if decay is not None else None,
+            float(getattr(data, "spot_size", 0.0)), float(getattr(data, "spot_blend", 0.0)))
+    return states

@@ -22,6 +22,8 @@ from ...mtlx_core.read import read_string
 from ...mtlx_core.write import write_file
 from ..context import SOURCE_KEY, ExportContext, ExportOptions, ExportReport
 from .filenames import finish_filenames
+from .gather_spaces import light_states
+from .light_edits import write_light_edits
 from .passes import unmap_trees
 from .rebase import rebase_filenames
 from .records import GTree
@@ -35,16 +37,18 @@ def imported_from(source: str) -> tuple[list, list]:
     return materials, groups
 
 
-def _base_document(datablocks, source: str | None) -> Document:
+def _base_document(datablocks, source: str | None) -> tuple[Document, str | None]:
+    """The document an export starts from, and the name of the source record it was read from (None: new)."""
     sources = {source} if source else {db.get(SOURCE_KEY) for db in datablocks}
     if len(sources) == 1 and None not in sources:
-        block = bpy.data.texts.get(next(iter(sources)))
+        name = next(iter(sources))
+        block = bpy.data.texts.get(name)
         if block is not None:
             try:
-                return read_string(block.as_string(), block.get("mtlx_filename"))
+                return read_string(block.as_string(), block.get("mtlx_filename")), name
             except MtlxError:
                 pass  # the recorded source was edited into something unreadable: start afresh
-    return Document("materialx", {"version": "1.39"})
+    return Document("materialx", {"version": "1.39"}), None
 
 
 def _put(doc: Document, element: Element, placed: set[str], report: ExportReport) -> None:
@@ -83,7 +87,9 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     else:
         passes = unmap_trees(ctx, materials, node_groups)
     trees, unmapper, natives = passes.trees, passes.unmapper, passes.natives
-    doc = _base_document([*materials, *node_groups], source)
+    doc, recorded = _base_document([*materials, *node_groups], source)
+    # an edited light object: its inputs (light_edits.py)
+    write_light_edits(doc, light_states(recorded), ctx.library, report)
     scratch = Document()
     placed: set[str] = set()
     for mat in materials:

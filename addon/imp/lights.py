@@ -5,7 +5,7 @@ are not shader nodes in Blender but objects: each one in the document (at docume
 any depth) becomes a POINT (radius 0), SUN (angle 0) or SPOT (radius 0) light in a collection named after the
 document, and no node in any tree. Their element stays in the import's source record (export starts from it), and a
 graph's record keeps the light and an output reading it as read (``record_as_read``), so export writes them back
-unchanged.
+unchanged, except for the inputs of a light object that was edited in Blender (exp/light_edits.py).
 
 What the inputs mean comes from MaterialX's only definition of these nodes, its hardware shading code
 (``lights/genglsl/mx_*_light.glsl``; MSL and Slang are the same): the light gives ``color * intensity`` times an

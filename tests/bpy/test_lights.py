@@ -155,6 +155,60 @@ def test_export_gives_the_lights_back(imported, tmp_path):
     assert first_difference(read_file(str(SAMPLE)), read_file(str(out))) is None
 
 
+
+def test_edited_lights_export_what_blender_holds(imported, tmp_path):
+    """A user moves, re-aims, recolours and dims the imported lights, saves, and exports with the CLI: the
+    document's lights get those values (exp/light_edits.py inverts the import's conversions), everything else
+    comes back as read, and importing the export gives the edited lights again."""
+    import bpy
+    from mtlx_bridge.addon.imp.lights import plan_lights
+    from mtlx_bridge.mtlx_core.library import load_library
+    from mtlx_bridge.mtlx_core.model import first_difference
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    bpy.ops.wm.open_mainfile(filepath=str(imported[0]))
+    key, sun, spot = (bpy.data.objects[n] for n in ("key_light", "sun_light", "spot_light"))
+    key.location = (1.0, -2.0, 3.0)
+    key.data.energy *= 2.0
+    key.data.color = (0.5, 0.6, 0.7)
+    key.data.node_tree.nodes["decay_rate"].inputs[1].default_value = 1.0
+    sun.data.energy = 3.0
+    spot.rotation_euler = (0.0, 0.0, 0.0)  # straight down
+    spot.data.spot_size = 2.0 * math.acos(0.9)
+    spot.data.spot_blend = 0.2
+    edited = tmp_path / "edited.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(edited))
+    reset_blender()
+    out = tmp_path / "edited.mtlx"
+    run = run_addon_cli("export", str(edited), "-o", str(out))
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "edited in Blender" in run.stdout + run.stderr
+
+    doc = read_file(str(out))
+
+    def value(light: str, name: str) -> tuple[float, ...]:
+        return tuple(float(v) for v in doc.child(light).input(name).attrs["value"].split(","))
+
+    assert value("key_light", "position") == pytest.approx((1.0, -2.0, 3.0), abs=1e-6)
+    assert value("key_light", "intensity") == pytest.approx((12.0,), rel=1e-6)
+    assert value("key_light", "color") == pytest.approx((0.5, 0.6, 0.7), abs=1e-6)
+    assert value("key_light", "decay_rate") == pytest.approx((1.0,))
+    assert value("sun_light", "intensity") == pytest.approx((3.0,), rel=1e-6)
+    assert value("sun_light", "direction") == pytest.approx((0.300768, 0.200512, -0.932381), abs=1e-6)  # as read
+    assert value("spot_light", "direction") == pytest.approx((0.0, 0.0, -1.0), abs=1e-6)
+    assert value("spot_light", "outer_angle") == pytest.approx((0.9,), abs=1e-6)
+    assert value("spot_light", "inner_angle") == pytest.approx((0.9 + 0.2 * 0.1,), abs=1e-6)
+    assert value("spot_light", "position") == pytest.approx((-0.3, 0.2, 1.2), abs=1e-6)  # not moved: as read
+    original = read_file(str(SAMPLE))
+    for name in ("stage", "white_bsdf", "white_surface", "white_diffuse"):
+        assert first_difference(original.child(name), doc.child(name)) is None, name
+
+    plans = {p.name: p for p in plan_lights(doc, load_library())[0]}  # what importing the export makes
+    assert plans["key_light"].location == pytest.approx((1.0, -2.0, 3.0), abs=1e-6)
+    assert plans["key_light"].energy == pytest.approx(48.0 * math.pi, rel=1e-6)  # 4 pi * 12
+    assert plans["spot_light"].spot_size == pytest.approx(2.0 * math.acos(0.9), abs=1e-6)
+    assert plans["spot_light"].spot_blend == pytest.approx(0.2, abs=1e-5)
+
 NESTED = """<?xml version="1.0"?>
 <materialx version="1.39">
   <constant name="half" type="float"><input name="value" type="float" value="0.5" /></constant>
@@ -219,6 +273,22 @@ def test_lights_in_nodegraphs_become_objects_and_come_back(tmp_path):
     materials, groups = imported_from(report.source)
     export_materialx(out, materials, groups, source=report.source)
     assert first_difference(read_string(NESTED), read_file(str(out))) is None
+
+    # Edited: the position goes back in the document's centimetres, the colour keeps its meaning (a linear value,
+    # said so against the sRGB it was written in), and the folded intensity becomes a value (a warning says so).
+    folded.location = (1.5, 0.0, 2.0)
+    folded.data.color = (0.5, 0.5, 0.5)
+    folded.data.energy = 4.0 * math.pi * 5.0
+    bpy.data.objects["sun"].data.energy = 2.0  # unchanged: written as read
+    export = export_materialx(out, materials, groups, source=report.source)
+    light = read_file(str(out)).child("folded")
+    assert light.input("position").attrs == {"name": "position", "type": "vector3", "value": "150, 0, 200",
+                                             "unit": "centimeter", "unittype": "distance"}
+    assert light.input("color").attrs == {"name": "color", "type": "color3", "value": "0.5, 0.5, 0.5"}
+    assert light.input("intensity").attrs == {"name": "intensity", "type": "float", "value": "5"}
+    assert any("'intensity' was connected" in w for w in export.warnings), export.warnings
+    assert [i for i in export.info if "edited in Blender" in i] == [
+        "light 'folded': position, color, intensity written from its Blender light 'folded' (edited in Blender)"]
 
 
 def test_what_is_not_exact_is_said():
@@ -365,6 +435,31 @@ def test_the_edf_light_comes_back_on_export(edf_imported, tmp_path):
     run = run_addon_cli("export", str(edf_imported[0]), "-o", str(out))
     assert run.returncode == 0, run.stderr
     assert first_difference(read_file(str(EDF_SAMPLE)), read_file(str(out))) is None
+
+
+def test_an_edited_edf_light_writes_its_intensity_and_says_what_it_cannot(edf_imported, tmp_path):
+    """Blender's energy is 4 pi * intensity * 2^exposure: a brighter lamp writes its intensity (its exposure, 1.5,
+    stays); MaterialX's light has no position and takes its colour from its EDF, so a move or a new colour is
+    said and not written."""
+    import bpy
+    from mtlx_bridge.mtlx_core.read import read_file
+
+    bpy.ops.wm.open_mainfile(filepath=str(edf_imported[0]))
+    lamp = bpy.data.objects["warm_lamp"]
+    lamp.data.energy = 4.0 * math.pi * 3.0 * 2.0 ** 1.5
+    lamp.location = (0.0, 0.0, 1.0)
+    lamp.data.color = (0.2, 0.2, 0.2)
+    edited = tmp_path / "edf_edited.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(edited))
+    reset_blender()
+    out = tmp_path / "edf_edited.mtlx"
+    run = run_addon_cli("export", str(edited), "-o", str(out))
+    assert run.returncode == 0, run.stderr
+    said = run.stdout + run.stderr
+    assert "where it is and its colour can't be written" in said, said
+    lamp_element = read_file(str(out)).child("warm_lamp")
+    assert float(lamp_element.input("intensity").attrs["value"]) == pytest.approx(3.0, rel=1e-6)
+    assert lamp_element.input("exposure").attrs["value"] == "1.5"
 
 
 EDF_ODD = """<?xml version="1.0"?>
