@@ -17,11 +17,11 @@ so graphs nested thousands of levels deep and chains thousands of nodes long are
 Surface point (``at=(u, v)``, ``--at U,V`` on the command line): the evaluator models a flat unit square in the
 z = 0 plane whose object and world spaces coincide. ``texcoord`` (any index) is ``(u, v)`` (``(u, v, 0)`` as
 vector3), ``position`` is ``(u, v, 0)``, ``normal`` is ``(0, 0, 1)``, ``tangent`` ``(1, 0, 0)``, ``bitangent``
-``(0, 1, 0)``; ``geomcolor`` is white (1 in every channel: no colour attribute is painted), and
-``geompropvalue`` returns its ``default`` (the square has no custom properties). The ``defaultgeomprop`` of a
-nodedef input (UV0, Pobject, Pworld, Nobject, Nworld, Tobject, Tworld, Bobject, Bworld, or a document's
-``geompropdef`` naming one of those properties) takes the same values. Without a point, anything that varies over
-the surface raises MtlxEvalError saying so.
+``(0, 1, 0)``; ``geomcolor`` is 0 in every channel (the square has no colour attribute: Cycles and MaterialX's OSL
+read 0 there), and ``geompropvalue`` returns its ``default`` (the square has no custom properties). The
+``defaultgeomprop`` of a nodedef input (UV0, Pobject, Pworld, Nobject, Nworld, Tobject, Tworld, Bobject, Bworld, or
+a document's ``geompropdef`` naming one of those properties) takes the same values. Without a point, anything that
+varies over the surface raises MtlxEvalError saying so.
 
 Colour spaces and units: a color3/color4 value written on an input is converted from its active colour space
 into the document's working space (``colorspace.py``: the cmlib transform graphs, evaluated by this evaluator), and
@@ -65,7 +65,7 @@ _GEOMPROP_VALUES = {
     "normal": lambda u, v, t: (0.0, 0.0, 1.0),
     "tangent": lambda u, v, t: (1.0, 0.0, 0.0),
     "bitangent": lambda u, v, t: (0.0, 1.0, 0.0),
-    "geomcolor": lambda u, v, t: 1.0 if t == "float" else (1.0,) * VECTOR_SIZES.get(t, 3),
+    "geomcolor": lambda u, v, t: 0.0 if t == "float" else (0.0,) * VECTOR_SIZES.get(t, 3),
 }
 _NOT_VALUES = CLOSURE_TYPES - {"multioutput"}
 # geompropvalue reads a named property the modelled surface doesn't have: its default applies.

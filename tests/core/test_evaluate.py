@@ -465,7 +465,7 @@ def test_recursive_nodedef_is_an_error(stdlib):
     (node("normal", "vector3"), (0.0, 0.0, 1.0)),
     (node("tangent", "vector3"), (1.0, 0.0, 0.0)),
     (node("bitangent", "vector3"), (0.0, 1.0, 0.0)),
-    (node("geomcolor", "color4"), (1.0, 1.0, 1.0, 1.0)),
+    (node("geomcolor", "color4"), (0.0, 0.0, 0.0, 0.0)),  # no colour attribute: renderers read 0
     (node("geompropvalue", "float", ("geomprop", "string", "wetness"), ("default", "float", "0.3")), 0.3),
     (node("ramplr", "float", ("valuel", "float", "1"), ("valuer", "float", "3")), 1.5),
     (node("ramptb", "float", ("valuet", "float", "1"), ("valueb", "float", "3")), 1.5),
