@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 
+from ..table.tint import GENERATED_MARK as TINT_MARK
+from ..table.tint import SOURCE_PROP as TINT_SOURCE
 from .records import GNode, GTree, Trees, fresh_name
 from .unmap import mtlx_name, valid_name
 
@@ -19,30 +21,48 @@ from .unmap import mtlx_name, valid_name
 def separate_top_level(trees: Trees) -> list[tuple[str, str]]:
     """Rename the group nodes of material trees whose MaterialX name a node of an earlier material has (other
     than the same use); returns (material/node, new name) for each."""
-    seen: dict[str, GNode] = {}  # name -> the first material's node of that name
+    seen: dict[str, tuple[GTree, GNode]] = {}  # name -> the first material's node of that name, and its tree
     materials = [t for t in trees.values() if t.kind == "material"]
     taken = {mtlx_name(n) for t in materials for n in t.nodes}
     renamed = []
     for tree in materials:
-        mine: dict[str, GNode] = {}
+        mine: dict[str, tuple[GTree, GNode]] = {}
         for node in tree.nodes:
             name = mtlx_name(node)
             first = seen.get(name)
-            if node.bl_idname == "ShaderNodeGroup" and first is not None and not _same_use(first, node):
+            if node.bl_idname == "ShaderNodeGroup" and first is not None and not _same_use(*first, tree, node):
                 new = fresh_name(f"{name}_{valid_name(tree.name)}", taken)
                 renamed.append((f"{tree.name}/{node.name}", new))
                 rename_node(tree, node, new)
                 name = new
-            mine.setdefault(name, node)
-        for name, node in mine.items():
-            seen.setdefault(name, node)
+            mine.setdefault(name, (tree, node))
+        for name, use in mine.items():
+            seen.setdefault(name, use)
     return renamed
 
 
-def _same_use(a: GNode, b: GNode) -> bool:
+def _same_use(tree_a: GTree, a: GNode, tree_b: GTree, b: GNode) -> bool:
     return (a.bl_idname == b.bl_idname == "ShaderNodeGroup" and a.group == b.group and a.custom == b.custom
-            and [(s.identifier, s.value, s.links) for s in a.inputs] == [(s.identifier, s.value, s.links)
-                                                                        for s in b.inputs])
+            and _inputs(tree_a, a) == _inputs(tree_b, b))
+
+
+def _inputs(tree: GTree, node: GNode) -> list[tuple]:
+    """A node's inputs as (identifier, value, links), an input a closure tint was pushed into (imp/tint.py) as it
+    was before: the same node tinted in one material and not in another is still one use."""
+    out = []
+    for s in node.inputs:
+        value, links, hops = s.value, s.links, 0
+        while links and hops <= len(tree.nodes):
+            src = tree.node(links[0][0])
+            held = src.input(src.custom.get(TINT_SOURCE, "")) if src is not None and \
+                src.custom.get("mtlx_generated") == TINT_MARK else None
+            if held is None:
+                break
+            value, links, hops = held.value, held.links, hops + 1
+        value = value if not links else s.value
+        # A colour socket holds RGBA, the generated multiply's Vector socket three floats: compare the three.
+        out.append((s.identifier, value[:3] if isinstance(value, tuple) and len(value) == 4 else value, links))
+    return out
 
 
 def rename_node(tree: GTree, node: GNode, new: str) -> None:

@@ -36,6 +36,8 @@ from ..imp.convert import managed_records, restore_value
 from ..imp.plan import GROUP_OUTPUT as GROUP_OUTPUT_KEY
 from ..imp.plan import LOCATION_SCALE
 from ..table.recipe import ports_of, recipe_for
+from ..table.tint import GENERATED_MARK as TINT_MARK
+from ..table.tint import UNSET_PROP as TINT_UNSET
 from ..table.types import (
     FOUR_CHANNEL_TYPES,
     companion,
@@ -418,6 +420,8 @@ class Unmapper:
         if self.generated(src):
             if src.custom.get("mtlx_document_input"):  # a constant standing for a document-level <input>
                 return {"interfacename": src.custom["mtlx_document_input"]}
+            if src.custom.get("mtlx_generated") == TINT_MARK:  # a closure tint pushed into this input
+                return self._untinted(tree, src, mtype, written, managed)
             if src.custom.get("mtlx_generated"):
                 ident = self._ports(src, src.custom).inputs.get("value")  # a generated constant's value input
                 held = src.input(ident) if ident else None
@@ -446,6 +450,20 @@ class Unmapper:
         if output is not None and len(ports.outputs) > 1 and sum(not is_companion(n) for n in ports.outputs) > 1:
             attrs["output"] = output
         return attrs
+
+    def _untinted(self, tree: GTree, src: GNode, mtype: str, written: str | None, managed: Record | None
+                  ) -> dict[str, str]:
+        """What a closure input read before the import pushed a tint into it (imp/tint.py): the source of the
+        generated multiply's in1, its value, or (``mtlx_tint_unset``) nothing: the input stays unset."""
+        ident = self._ports(src, src.custom).inputs.get("in1")
+        held = src.input(ident) if ident else None
+        if held is not None and held.links:
+            return self.connection(tree, held.links[0], mtype, written, managed)
+        if held is None or src.custom.get(TINT_UNSET):
+            return {}
+        out: dict[str, str] = {"value": written} if written else {}
+        self._write_value(out, mtype, held.value, managed, f"{tree.name}/{src.name}")
+        return out
 
 
 def _restore(kind: str, payload: str, parent: Element) -> None:

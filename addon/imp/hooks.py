@@ -37,6 +37,7 @@ from ..table.families.shading import HOOK as SHADING_HOOK
 from ..table.families.texture import IMAGE_HOOK
 from ..table.image_exact import EXACT_HOOK
 from ..table.images import EXTENSIONS, INTERPOLATIONS
+from ..table.tint import PUSHED, PUSHED_PROP, TINT_HOOK
 from . import image_exact
 from .plan import NodePlan
 from .sockets import set_socket_value
@@ -432,6 +433,29 @@ def _shading(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportCo
             set_socket_value(sockets[name], mtype, value)
 
 
+# -- closure tints: a multiply whose tint went into its closures passes them through ------------------------------
+def _tint(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportContext) -> None:
+    """A closure-by-colour multiply whose tint imp/tint.py pushed into its closures: the variant of its group
+    whose Mix Shader has factor 1 (the closure passes unchanged); in2 stays a socket, linked as read."""
+    if plan_node.props.get(PUSHED_PROP) != PUSHED or getattr(node, "node_tree", None) is None:
+        return
+
+    def pass_through(variant: bpy.types.ShaderNodeTree) -> None:
+        for mix in (n for n in variant.nodes if n.bl_idname == "ShaderNodeMixShader"):
+            fac = next(s for s in mix.inputs if s.identifier == "Fac")
+            for link in list(fac.links):
+                variant.links.remove(link)
+            fac.default_value = 1.0
+
+    _variant(node, "tint_pushed", pass_through)
+    sockets = {s.name: s for s in node.inputs if s.identifier != "__extend__"}
+    in_types = plan_node.interface[0] if plan_node.interface else {}
+    defaults = {n: (in_types[n], v) for n, v in plan_node.interface_defaults.items() if n in in_types}
+    for name, (mtype, value) in {**defaults, **plan_node.values}.items():  # swapping node_tree rebuilt them
+        if name in sockets:
+            set_socket_value(sockets[name], mtype, value)
+
+
 # -- transformpoint/vector/normal: spaces known per instance ------------------------------------------------------
 _TRANSFORM_SPACES = {"model": "OBJECT", "object": "OBJECT", "world": "WORLD"}
 
@@ -467,6 +491,7 @@ HOOKS: dict[str, Hook] = {
     TIME_HOOK: _time_driver,
     SHADING_HOOK: _shading,
     TRANSFORM_HOOK: _transform_spaces,
+    TINT_HOOK: _tint,
 }
 
 

@@ -31,6 +31,7 @@ from .lights import plan_lights
 from .osl_plan import apply_approximate, definition_preference
 from .plan import plan_document
 from .source import record_source
+from .tint import push_tints
 
 
 def import_materialx(path: str, options: ImportOptions | None = None,
@@ -75,6 +76,7 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.info += apply_image_filtering(plan, options)  # the image recipe the options ask for
     osl_lines, report.osl_nodes = apply_approximate(plan, ctx, library)  # Script nodes, if the options ask
     report.info += osl_lines
+    report.info += push_tints(plan, library)  # closure tints into the closures' colours, where exact (tint.py)
     # A bad value validation reported already (with its line) is not reported again by the plan skipping it.
     reported = {(i.file, i.line, i.name_path) for i in issues if i.code == "bad-value"}
     plan_issues = [i for i in plan.issues if i.code != "bad-value" or (i.file, i.line, i.name_path) not in reported]

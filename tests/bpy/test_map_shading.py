@@ -740,9 +740,9 @@ def test_a_socket_this_blender_lacks_is_warned_only_where_used(thin):
 
 @pytest.mark.parametrize("tint", [(0.5, 0.5, 0.5), (0.9, 0.6, 0.4)])
 def test_closure_tinted_by_a_colour(tint):
-    """multiply_edfC (and bsdfC, vdfC): a grey tint weights the closure exactly; a coloured one by its Rec. 709
-    luminance, and the import reports the mapping as approximate (measured on the lit sphere against MaterialX's OSL:
-    160 dB grey, 22 dB for this tint on a diffuse BSDF, 21 dB on an EDF)."""
+    """multiply_edfC (and bsdfC): the tint goes into the closure's colour (imp/tint.py), exact for grey and coloured
+    tints alike (the luminance weight it replaces scored 21 dB for this tint on an EDF, against MaterialX's OSL);
+    tests/bpy/test_tint.py has the cases that keep the luminance weight."""
     colour = (0.8, 0.45, 0.25)
     text = ('<?xml version="1.0"?><materialx version="1.39">'
             f'<uniform_edf name="e" type="EDF"><input name="color" type="color3" value="{_fmt(colour)}" />'
@@ -754,7 +754,6 @@ def test_closure_tinted_by_a_colour(tint):
     report, result = _import(text)
     assert not report.unsupported
     _, px = _render(result.materials["material:M"])
-    weight = sum(c * k for c, k in zip(tint, (0.2126, 0.7152, 0.0722), strict=True))
-    assert np.abs(px - np.array(colour) * weight).max() < 1e-4
-    said = "\n".join(report.info)  # approximate mappings are reported as information, with the recipe's note
-    assert "maps to Blender approximately" in said and "luminance" in said, said
+    assert np.abs(px - np.array(colour) * np.array(tint)).max() < 1e-4
+    said = "\n".join(report.info)
+    assert "closure tints: 1 of 1" in said and "can't tint a closure" not in said, said

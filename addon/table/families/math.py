@@ -181,7 +181,9 @@ TINT_NOTE = ("Blender can't tint a closure by a colour (a Mix Shader factor is o
 def _closure_multiply(nd: NodeDef) -> Recipe | None:
     """A closure times a float weight is a Mix Shader with nothing on the other side. A colour weight
     (multiply_bsdfC/edfC/vdfC) has no Blender equivalent: Cycles closures carry a colour weight, but no node sets
-    it but a closure's own colour inputs; its luminance weights the Mix Shader instead (approximate)."""
+    it but a closure's own colour inputs; its luminance weights the Mix Shader instead (approximate), unless the
+    import pushes the tint into the closures' colour inputs (imp/tint.py: exact where the closures are linear in
+    them), which makes this node a pass-through (table/tint.py TINT_HOOK)."""
     ins, outs = port_types(nd)
     if outs.get("out") not in SHADER_CLOSURES or ins.get("in1") != outs["out"] or ins.get("in2") not in (
             "float", "color3"):
@@ -204,7 +206,8 @@ ENTRIES = (
     Entry("add", first_of(_closure_add, _binary("ADD", "ADD", z_fix="float")), doc="Math/Vector Math Add; Add Shader"),
     Entry("subtract", _binary("SUBTRACT", "SUBTRACT", z_fix="float"), doc="Math/Vector Math Subtract"),
     Entry("multiply", first_of(_closure_multiply, _binary("MULTIPLY", "MULTIPLY")),
-          doc="Math/Vector Math Multiply; a closure by a float weight: Mix Shader (by a colour: its luminance)"),
+          doc="Math/Vector Math Multiply; a closure by a float weight: Mix Shader (by a colour: pushed into the "
+              "closures' colours where exact, imp/tint.py; else its luminance)"),
     Entry("divide", _binary("DIVIDE", "DIVIDE"), doc="Math/Vector Math Divide (x/0 gives 0)"),
     Entry("modulo", elementwise(("in1", "in2"), _math("FLOORED_MODULO", "in1", "in2"), _modulo_vector),
           doc="Math Floored Modulo; vectors x - y*floor(x/y)"),
