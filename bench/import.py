@@ -15,7 +15,9 @@ and bpy makes each name write update the whole tree like any other property writ
 they cost.
 
 Ours is read + upgrade + validate + plan + build. Its ratio to the plain floor is the figure of merit (goal
-<= 1.1x, the median of alternating runs); the ratio to the bulk floor says what is left above bpy's own cost.
+<= 1.1x, the median of alternating runs), printed as the ratio of the medians and as the median of each round's
+own ratio (the sides of a round run back to back, so that one is steady where the machine's speed drifts); the
+ratio to the bulk floor says what is left above bpy's own cost.
 Each run is timed in wall and CPU seconds: CPU time leaves out the waits for a core on a shared machine.
 
 `--load` repeats the comparison while a second process keeps one core busy. `--deep N` (default 1,000) imports
@@ -155,9 +157,15 @@ def _print(label: str, runs: dict[str, list[tuple[float, float]]]) -> None:
                        ("bulk", "raw bpy, bulk paths"), ("unnamed", "raw bpy, plain calls, nodes unnamed")):
         print(f"  {what:38s} median wall {med(name, 0):7.3f} s  cpu {med(name, 1):7.3f} s   "
               f"best wall {min(t[0] for t in runs[name]):7.3f} s")
+    def paired(floor: str, i: int) -> float:
+        # Each round runs every side back to back: the median of the rounds' own ratios cancels the machine's
+        # slower and faster minutes (a shared host here swings the same build by 2x within minutes).
+        return statistics.median(a[i] / b[i] for a, b in zip(runs["ours"], runs[floor], strict=True))
+
     for floor in ("plain", "bulk", "unnamed"):
-        print(f"  ratio ours / {floor:5s}: wall {med('ours', 0) / med(floor, 0):.2f}x  "
-              f"cpu {med('ours', 1) / med(floor, 1):.2f}x" + ("   (goal <= 1.1x)" if floor == "plain" else ""))
+        print(f"  ratio ours / {floor:7s}: medians wall {med('ours', 0) / med(floor, 0):.2f}x  "
+              f"cpu {med('ours', 1) / med(floor, 1):.2f}x; per round wall {paired(floor, 0):.2f}x  "
+              f"cpu {paired(floor, 1):.2f}x" + ("   (goal <= 1.1x)" if floor == "plain" else ""))
 
 
 def main() -> int:
