@@ -323,8 +323,13 @@ def _gl_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
 _usd_spec = gt(I("useSpecularWorkflow"), 0.5)
 _usd_smax = max3(I("specularColor"))
 _usd_cut = 1.0 - lt(I("opacity"), I("opacityThreshold"))  # ifgreatereq(opacity, threshold, 1, 0)
+# Without a threshold, opacity < 1 is refraction in this graph: mix(diffuse, dielectric T of tint 1, opacity).
+_usd_transmission = 1.0 - select(gt(I("opacityThreshold"), 0.0), 1.0, I("opacity"))
 _USD_TARGETS = {
-    "Base Color": I("diffuseColor"),
+    # Principled tints its transmission by Base Color, the graph's dielectric T is white: Base Color goes from
+    # diffuseColor (opaque) to white (fully transmissive), exact at both ends (the corpus's glass: a black
+    # diffuseColor rendered a black sphere, mean 0.023 against MaterialX's 0.138) and a blend between.
+    "Base Color": lerp(I("diffuseColor"), (1.0, 1.0, 1.0), _usd_transmission),
     "Metallic": I("metallic") * (1.0 - _usd_spec),
     # Specular workflow: F0 = specularColor, F90 = 1. Principled's F0 = F0(ior)·2·level·tint: the scalar part
     # carries max(specularColor), the tint its normalised colour.
@@ -337,8 +342,7 @@ _USD_TARGETS = {
     "Coat IOR": I("ior"),  # the graph's coat F0 comes from ior
     "Emission Color": I("emissiveColor"),
     "Emission Strength": E(1.0),
-    # Without a threshold, opacity < 1 is refraction in this graph (dielectric T mixed under the diffuse).
-    "Transmission Weight": 1.0 - select(gt(I("opacityThreshold"), 0.0), 1.0, I("opacity")),
+    "Transmission Weight": _usd_transmission,
     # opacityMode presence (1) also removes the surface where opacity is exactly 0.
     "Alpha": _usd_cut * (1.0 - gt(I("opacityMode"), 0.5) * (1.0 - gt(I("opacity"), 0.0))),
     "Normal": op("normalmap", 0.5 * I("normal") + 0.5),  # tangent-space normal in [-1, 1]
@@ -348,8 +352,11 @@ _USD_TARGETS = {
 def _usd_inverse(p: Mapping[str, Num]) -> dict[str, Num]:
     plain = abs(p["Specular IOR Level"] - 0.5) < 1e-9 and all(abs(c - 1.0) < 1e-9 for c in _rgb(p["Specular Tint"]))
     f0 = ior_to_f0(p["IOR"]) * 2.0 * p["Specular IOR Level"]
+    clear = p["Transmission Weight"]  # Base Color = lerp(diffuseColor, white, clear); fully clear: no diffuse left
+    diffuse = _rgb(p["Base Color"]) if clear >= 1.0 - 1e-6 else tuple(
+        (c - clear) / (1.0 - clear) for c in _rgb(p["Base Color"]))
     return {
-        "diffuseColor": _rgb(p["Base Color"]), "metallic": p["Metallic"], "roughness": p["Roughness"],
+        "diffuseColor": diffuse, "metallic": p["Metallic"], "roughness": p["Roughness"],
         "ior": p["IOR"], "useSpecularWorkflow": 0 if plain else 1,
         "specularColor": tuple(f0 * c for c in _rgb(p["Specular Tint"])),
         "clearcoat": p["Coat Weight"], "clearcoatRoughness": p["Coat Roughness"],

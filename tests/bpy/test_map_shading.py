@@ -757,3 +757,35 @@ def test_closure_tinted_by_a_colour(tint):
     assert np.abs(px - np.array(colour) * np.array(tint)).max() < 1e-4
     said = "\n".join(report.info)
     assert "closure tints: 1 of 1" in said and "can't tint a closure" not in said, said
+
+
+USD_GLASS = """<?xml version="1.0"?>
+<materialx version="1.39">
+  <UsdPreviewSurface name="SR_glass" type="surfaceshader">
+    <input name="diffuseColor" type="color3" value="{diffuse}" />
+    <input name="roughness" type="float" value="0.01" />
+    <input name="opacity" type="float" value="{opacity}" />
+    <input name="ior" type="float" value="1.52" />
+  </UsdPreviewSurface>
+  <surfacematerial name="M" type="material">
+    <input name="surfaceshader" type="surfaceshader" nodename="SR_glass" />
+  </surfacematerial>
+</materialx>
+"""
+
+
+def test_usd_preview_glass_is_clear_whatever_its_diffuse_colour():
+    """UsdPreviewSurface's opacity < 1 (no threshold) mixes in a dielectric transmission of tint 1: at opacity 0
+    the diffuse colour has no part in it, so a black and a white diffuseColor render the same clear glass
+    (Principled tints transmission by Base Color: ours rendered a black sphere for the corpus's glass). At
+    opacity 1 the diffuse colour shows as it is."""
+    renders = {}
+    for diffuse in ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)):
+        for opacity in (0.0, 1.0):
+            _, result = _import(USD_GLASS.format(diffuse=_fmt(diffuse), opacity=_fmt(opacity)))
+            _, px = _render(result.materials["material:M"], shape="SPHERE", size=16, samples=16, world=0.5)
+            renders[diffuse, opacity] = px
+    clear_black, clear_white = renders[(0.0, 0.0, 0.0), 0.0], renders[(1.0, 1.0, 1.0), 0.0]
+    assert np.abs(clear_black - clear_white).max() < 1e-5
+    assert clear_black.mean() > 2.0 * renders[(0.0, 0.0, 0.0), 1.0].mean()  # the grey world through the glass
+    assert renders[(1.0, 1.0, 1.0), 1.0].mean() > 2.0 * renders[(0.0, 0.0, 0.0), 1.0].mean()
