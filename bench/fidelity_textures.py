@@ -4,7 +4,9 @@ Cycles' OSL ``texture()`` ignores ``"swrap"``/``"twrap"`` and ``"interp"``: meas
 reads black outside [0, 1], st = 1.0 reads half the edge texel, "closest" filters linearly. So every tiled, clamped
 or scaled lookup of the reference read 0 where MaterialX means the next tile or the edge (corpus value outputs off by
 up to 1.0, ``ND_tiledimage_*`` by 0.86-0.88). ``bridge_textures`` applies the address modes and the filter on texel
-indices and reads each texel at its centre, where Cycles' bilinear lookup is exact (those cases: under 1e-6).
+indices and reads each texel at its centre, where Cycles' bilinear lookup is exact (those cases: under 1e-6). Those
+reads ask for "linear": Cycles 5.0 and 4.5 honour the options and otherwise filter with OpenImageIO's smart bicubic,
+which is not the texel at its centre (0.246 off on the bench's checker).
 Each image's size comes from Python: ``gettextureinfo(file, "resolution", ...)`` crashes Cycles' OSL (segfault).
 """
 
@@ -57,7 +59,7 @@ color mx_fid_texture(string file, vector2 st, string layer, string filtertype, c
             continue;
         float a = 1;
         color c = texture(file, (i + 0.5) / w, (j + 0.5) / h, "alpha", a, "subimage", layer, "width", 0.0,
-                          "missingcolor", missing, "missingalpha", missingalpha
+                          "interp", "linear", "missingcolor", missing, "missingalpha", missingalpha
 #if OSL_VERSION_MAJOR >= 1 && OSL_VERSION_MINOR >= 14
                           , "colorspace", colorspace
 #endif
