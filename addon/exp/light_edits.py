@@ -36,9 +36,11 @@ from ...mtlx_core.units import convert_unit
 from ...mtlx_core.values import Value, close_values, format_value, parse_value
 from ..context import ExportReport
 from ..imp.lights import LightPlan, plan_lights
+from ..imp.plan_data import CONNECTING as PLAN_CONNECTING
 
 TOLERANCE = 1e-5  # relative: what a float32 round trip of the import's values keeps
-CONNECTING = ("nodename", "nodegraph", "output", "interfacename", "channels")
+# what a written value replaces: the port's connection, and the channels it picked from that connection
+CONNECTING = (*PLAN_CONNECTING, "channels")
 # Blender state -> the MaterialX inputs it writes, per light category
 WRITES = {
     "point_light": ("position", "color", "intensity", "decay_rate"),
@@ -127,10 +129,8 @@ def _same(a, b) -> bool:
 
 def _written_float(element: Node, name: str, default: float) -> float:
     port = element.input(name)
-    try:
-        return float(port.attrs["value"]) if port is not None and "value" in port.attrs else default
-    except ValueError:
-        return default
+    value = _parsed("float", port.attrs.get("value")) if port is not None else None
+    return float(value) if value is not None else default
 
 
 def _write(doc: Document, element: Node, name: str, value: Value, report: ExportReport) -> None:

@@ -423,11 +423,17 @@ def _shading(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportCo
             target = next(s for s in weight.inputs if s.identifier == "Shader_001")
             variant.links.new(branch.outputs[0], target)
 
-    _variant(node, f"scatter_{mode}", rewire)
+    _swap_variant(node, plan_node, f"scatter_{mode}", rewire)
+
+
+def _swap_variant(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, key: str,
+                  edit: Callable[[bpy.types.ShaderNodeTree], None]) -> None:
+    """``_variant`` for a node whose values are already written: swapping node_tree rebuilds the sockets, so the
+    nodedef defaults and the node's own values (which win) are written again."""
+    _variant(node, key, edit)
     sockets = {s.name: s for s in node.inputs if s.identifier != "__extend__"}
     in_types = plan_node.interface[0] if plan_node.interface else {}
     defaults = {n: (in_types[n], v) for n, v in plan_node.interface_defaults.items() if n in in_types}
-    # The node's own values win; they are set again because swapping node_tree rebuilds the sockets.
     for name, (mtype, value) in {**defaults, **plan_node.values}.items():
         if name in sockets:
             set_socket_value(sockets[name], mtype, value)
@@ -436,7 +442,7 @@ def _shading(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportCo
 # -- closure tints: a multiply whose tint went into its closures passes them through ------------------------------
 def _tint(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportContext) -> None:
     """A closure-by-colour multiply whose tint imp/tint.py pushed into its closures: the variant of its group
-    whose Mix Shader has factor 1 (the closure passes unchanged); in2 stays a socket, linked as read."""
+    whose Mix Shader has factor 1 (the closure passes unchanged); in2 stays a socket, linked from the tint."""
     if plan_node.props.get(PUSHED_PROP) != PUSHED or getattr(node, "node_tree", None) is None:
         return
 
@@ -447,13 +453,7 @@ def _tint(node: bpy.types.ShaderNodeGroup, plan_node: NodePlan, ctx: ImportConte
                 variant.links.remove(link)
             fac.default_value = 1.0
 
-    _variant(node, "tint_pushed", pass_through)
-    sockets = {s.name: s for s in node.inputs if s.identifier != "__extend__"}
-    in_types = plan_node.interface[0] if plan_node.interface else {}
-    defaults = {n: (in_types[n], v) for n, v in plan_node.interface_defaults.items() if n in in_types}
-    for name, (mtype, value) in {**defaults, **plan_node.values}.items():  # swapping node_tree rebuilt them
-        if name in sockets:
-            set_socket_value(sockets[name], mtype, value)
+    _swap_variant(node, plan_node, "tint_pushed", pass_through)
 
 
 # -- transformpoint/vector/normal: spaces known per instance ------------------------------------------------------

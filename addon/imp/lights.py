@@ -161,10 +161,7 @@ def _plan_one(node: Node, nodedef: NodeDef, evaluator: Evaluator, issues: list[I
         port = node.input(name)
         if port is None or not any(a in port.attrs for a in (*CONNECTING, "value")):
             warn(f"no {what} is set: MaterialX's renderers use 0, so the light is dark")
-    if min(color) < 0.0:
-        warn(f"negative colour {color} is clamped to 0 (a Blender light's colour can't be negative)")
-        color = tuple(max(c, 0.0) for c in color)
-    plan.color = color  # type: ignore[assignment]
+    plan.color = _light_colour(color, warn)
     if category != "directional_light":
         plan.location = tuple(float(c) for c in read("position"))  # type: ignore[assignment]
         plan.decay_rate = float(read("decay_rate"))
@@ -202,13 +199,16 @@ def plan_edf_light(plan: LightPlan, node: Node, read: Callable[[str], Value], ev
         warn(f"its EDF '{edf.name}' is a {edf.category}: only a uniform_edf's colour is read, the light is a "
              "white point (approximate)")
         return plan
-    color = tuple(float(c) for c in _input_value(edf, edf_def, "color", evaluator, warn))
-    if min(color) < 0.0:
-        warn(f"negative colour {color} is clamped to 0 (a Blender light's colour can't be negative)")
-        color = tuple(max(c, 0.0) for c in color)
-    plan.color = color  # type: ignore[assignment]
+    plan.color = _light_colour(tuple(float(c) for c in _input_value(edf, edf_def, "color", evaluator, warn)), warn)
     plan.record["mtlx_edf"] = edf.name_path
     return plan
+
+
+def _light_colour(color: tuple[float, ...], warn: Warn) -> tuple[float, float, float]:
+    """A Blender light's colour: MaterialX's, a negative channel clamped to 0 (said)."""
+    if min(color) < 0.0:
+        warn(f"negative colour {color} is clamped to 0 (a Blender light's colour can't be negative)")
+    return tuple(max(c, 0.0) for c in color[:3])  # type: ignore[return-value]
 
 
 def _edf_node(port: Port | None, resolver: Resolver) -> Node | None:

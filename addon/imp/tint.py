@@ -30,8 +30,9 @@ from dataclasses import replace
 
 from ...mtlx_core.errors import Issue, Severity
 from ...mtlx_core.library import Library
+from ...mtlx_core.values import Value
 from ..table.families.math import TINT_NOTE
-from ..table.recipe import Recipe, port_types, recipe_for
+from ..table.recipe import Recipe, nodedef_default, port_types, recipe_for
 from ..table.tint import (
     CLOSURE_TYPES,
     GENERATED_MARK,
@@ -171,14 +172,14 @@ class _TreePass:
     def _check_when(self, node: NodePlan, when) -> None:
         for name, allowed in when.items():
             record = (node.props.get("mtlx_strings") or {}).get(name)
-            value = record.get("value") if record else self._default(node, name)
+            value = record.get("value") if record else self._default(node, name)[0]
             if value not in allowed:
                 raise _KeptError(f"'{node.name}' ({node.category}) with {name} '{value}' is not linear in its colours")
 
-    def _default(self, node: NodePlan, name: str) -> str | None:
+    def _default(self, node: NodePlan, name: str, mtype: str = "string") -> tuple[str | None, Value | None]:
+        """The input's nodedef default, as written and parsed (recipe.nodedef_default's cached lookup)."""
         nd = self.library.nodedefs.get(node.props.get("mtlx_nodedef", ""))
-        port = self.library.nodedef_input(nd, name) if nd is not None else None
-        return port.get("value") if port is not None else None
+        return nodedef_default(self.library, nd, mtype, name) if nd is not None else (None, None)
 
     # -- the generated multiply ------------------------------------------------------------------------------------
     def _tint_source(self, multiply: NodePlan) -> tuple[str, str]:
@@ -219,7 +220,7 @@ class _TreePass:
         else:
             default = leaf.interface_defaults.get(name)
             if default is None:
-                default = self._nodedef_value(leaf, name)
+                default = self._default(leaf, name, TINT_TYPE)[1]
             gen.values["in1"] = (TINT_TYPE, default if default is not None else (0.0, 0.0, 0.0))
             gen.props[UNSET_PROP] = 1
         self._link(LinkPlan(*tint, gen.name, "in2"))
@@ -230,15 +231,6 @@ class _TreePass:
     def _link(self, link: LinkPlan) -> None:
         self.tree.links.append(link)
         self.into[(link.to_node, link.to_port)] = link
-
-    def _nodedef_value(self, node: NodePlan, name: str):
-        from ...mtlx_core.values import MtlxValueError, parse_value
-
-        text = self._default(node, name)
-        try:
-            return parse_value(TINT_TYPE, text) if text is not None else None
-        except MtlxValueError:
-            return None
 
 
 _HOOKED: dict[int, tuple[Recipe, Recipe]] = {}  # id(table recipe) -> (it, its copy with the hook)
