@@ -104,8 +104,9 @@ class ImportContext:
     warnings: list[str] = field(default_factory=list)
     # Per-import caches that need bpy (filled lazily by the build hooks), e.g. Blender's colour space names.
     cache: dict[str, Any] = field(default_factory=dict)
-    # The document being built (mtlx_core Document, set by the pipeline once read and upgraded): read-only, for
-    # a hook that needs what one plan node doesn't carry (the instance a per-instance definition group stands for).
+    # The document being built (mtlx_core Document, set by the pipeline once read and released when the import
+    # ends): read-only, for a hook that needs what one plan node doesn't carry (the instance a per-instance
+    # definition group stands for).
     document: Any = None
 
     @property

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from .errors import Issue, MtlxParseError, MtlxSecurityError, Severity
 from .model import NO_NSDECLS, XINCLUDE_NS, Comment, Document, Element, make_element
-from .read_fast import element_text, read_plain
+from .read_fast import element_text, read_plain, unset_handlers
 from .read_include import load_includes, real_path
 
 # lxml.etree, imported when the general reader first runs: plain documents never need it, and its import is a
@@ -494,6 +494,8 @@ def _parse_with_expat(data: bytes, filename: str, builder: _Builder) -> None:
     except xml.parsers.expat.ExpatError as exc:
         message = xml.parsers.expat.ErrorString(exc.code)
         raise MtlxParseError(f"malformed XML: {message} (column {exc.offset + 1})", filename, exc.lineno) from None
+    finally:
+        unset_handlers(parser)
 
 
 __all__ = ["XINCLUDE_NS", "read_file", "read_string"]

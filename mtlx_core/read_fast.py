@@ -28,6 +28,10 @@ LIBXML2_MAX_DEPTH = 2048
 _TEXT_AFTER_TAG_RE = re.compile(rb">[ \t\r\n]*+[^< \t\r\n]")
 
 
+_HANDLERS = ("StartElementHandler", "EndElementHandler", "CommentHandler", "StartDoctypeDeclHandler",
+             "EntityDeclHandler", "CharacterDataHandler")
+
+
 class _NotPlainError(Exception):
     """The document needs the general reader."""
 
@@ -155,12 +159,14 @@ def read_plain(data: bytes, filename: str) -> Document | None:
         with paused_collection():
             parser.Parse(data, True)
     except (xml.parsers.expat.ExpatError, _NotPlainError, ValueError, LookupError):  # an encoding expat lacks
-        return None
+        return _given_up(root)
+    finally:
+        unset_handlers(parser)
     # Every tag and attribute name went through the parser's intern table, each once: a prefix (``xml:lang``,
     # MaterialX's ``npr:node``) or a namespace declaration anywhere is the general reader's. (A prefixed tag has
     # already ended the parse, in _classify.)
     if not root or any(":" in name or name == "xmlns" for name in parser.intern):
-        return None
+        return _given_up(root)
     doc = root[0]
     for el, parts in texts.values():
         el.text = element_text(parts, bool(el.children))
@@ -168,6 +174,20 @@ def read_plain(data: bytes, filename: str) -> Document | None:
     doc.prolog = prolog
     doc.epilog = epilog
     return doc
+
+
+def unset_handlers(parser: xml.parsers.expat.XMLParserType) -> None:
+    """Unset an expat parser's handlers once it is done. They close over the parser, which holds them: unset, the
+    parser goes as soon as its reader returns instead of waiting, with everything the handlers reach (the whole
+    document), for the cycle collector."""
+    for handler in _HANDLERS:
+        setattr(parser, handler, None)
+
+
+def _given_up(root: list[Document]) -> None:
+    """None, for the general reader, having released what was built (freed now, not by the cycle collector)."""
+    if root:
+        root[0].release()
 
 
 def element_text(parts: list[str], has_children: bool) -> str | None:
@@ -197,4 +217,4 @@ def _may_have_text(data: bytes) -> bool:
     return b"<![CDATA[" in data or _TEXT_AFTER_TAG_RE.search(data) is not None
 
 
-__all__ = ["element_text", "read_plain"]
+__all__ = ["element_text", "read_plain", "unset_handlers"]

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from ...mtlx_core.errors import MtlxError, Severity
 from ...mtlx_core.library import load_library
 from ...mtlx_core.library_versions import describe, differing_library_versions
+from ...mtlx_core.model import paused_collection
 from ...mtlx_core.read import read_file
 from ...mtlx_core.upgrade import upgrade_document
 from ...mtlx_core.validate import validate_document
@@ -43,6 +44,18 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     ctx = ImportContext(path, options or ImportOptions())
     if progress is not None:
         ctx.progress = progress
+    # What an import allocates is freed by reference counting when it ends (the document is released, the rest
+    # holds no cycles): the cycle collector would only walk it over and over meanwhile, and promote it, so that a
+    # full pass over every object in Blender followed every few imports (60-100 ms each, for 5,000 nodes).
+    with paused_collection():
+        try:
+            return _import(ctx, path)
+        finally:
+            if ctx.document is not None:
+                ctx.document.release()
+
+
+def _import(ctx: ImportContext, path: str) -> tuple[ImportReport, object | None]:
     options, progress = ctx.options, ctx.progress
     report = ImportReport(file=path)
     progress(0.0, "reading")
@@ -51,6 +64,7 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     except MtlxError as exc:
         report.errors.append(str(exc))
         return report, None
+    ctx.document = doc
     library = load_library(ctx.library_folders)
     read_version = doc.version
     progress(0.05, "upgrading")
@@ -70,7 +84,6 @@ def import_materialx(path: str, options: ImportOptions | None = None,
     report.library_versions = [u.as_dict() for u in uses]
     report.info += describe(uses, read_version)
     progress(0.2, "planning")
-    ctx.document = doc
     plan = plan_document(doc, library, definition_preference(library, options),
                          string_sockets=compat.has_string_sockets())
     report.info += apply_image_filtering(plan, options)  # the image recipe the options ask for

@@ -160,3 +160,25 @@ def test_headless_cli_reports_document_errors(tmp_path):
     assert f"{bad}:4: error:" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "x.blend").exists()
+
+
+def test_an_import_leaves_nothing_for_the_cycle_collector(imported):
+    """What an import allocates goes when it ends (the pipeline releases the document, the readers unset their
+    parsers' handlers): a cycle left behind would cost a full collector pass over every object in Blender later."""
+    import gc
+
+    from mtlx_bridge.addon.imp.pipeline import import_materialx  # (the fixture loaded the package)
+
+    imported("nested_material.mtlx")  # once first: lazily imported modules and caches are not the import's
+    reset_blender()
+    gc.collect()
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        report, result = import_materialx(str(SAMPLES / "nested_three_level.mtlx"))
+        assert result is not None, report.errors
+        del report, result
+        assert gc.collect() == 0
+    finally:
+        if collecting:
+            gc.enable()
