@@ -10,11 +10,12 @@ too, since every 1.39.x library file says only "1.39".
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from .library import Library
-from .model import Document, Node
+from .model import Document, Element, Node
 
 
 @dataclass(frozen=True)
@@ -52,23 +53,38 @@ def differing_library_versions(doc: Document, library: Library, version: str | N
     # Nodes of one category, type and explicit nodedef/version match nodedefs of one library file: each such kind
     # is matched once (a 5,000-node document of a few kinds matched every node: 24-48 ms of its import).
     checked: set[tuple[str | None, ...]] = set()
-    for d in doc.all_documents():
-        for el in d.walk():
-            if not isinstance(el, Node) or el.category in found:
-                continue
-            attrs = el.attrs
-            kind = (el.category, attrs.get("type"), attrs.get("nodedef"), attrs.get("version"))
-            if kind in checked:
-                continue
-            checked.add(kind)
-            nodedef = view.match(el)
-            origin = nodedef.document if nodedef is not None else None
-            if origin is None or id(origin) in own or not origin.version or origin.version == version:
-                continue
-            file = origin.filename or ""
-            found[el.category] = LibraryUse(el.category, origin.version, _release(file, releases) if file else "",
-                                            file)
+    for el in _nodes(doc):
+        if el.category in found:
+            continue
+        attrs = el.attrs
+        kind = (el.category, attrs.get("type"), attrs.get("nodedef"), attrs.get("version"))
+        if kind in checked:
+            continue
+        checked.add(kind)
+        nodedef = view.match(el)
+        origin = nodedef.document if nodedef is not None else None
+        if origin is None or id(origin) in own or not origin.version or origin.version == version:
+            continue
+        file = origin.filename or ""
+        found[el.category] = LibraryUse(el.category, origin.version, _release(file, releases) if file else "",
+                                        file)
     return [found[c] for c in sorted(found)]
+
+
+def _nodes(doc: Document) -> Iterator[Node]:
+    """Every node of a document and the documents it includes, in document order. A node holds ports, not
+    nodes: the walk doesn't go into nodes (two thirds of the elements of a large document are their ports)."""
+    for d in doc.all_documents():
+        stack: list[Iterator] = [iter(d.children)]
+        while stack:
+            for c in stack[-1]:
+                if isinstance(c, Node):
+                    yield c
+                elif isinstance(c, Element) and c.children:
+                    stack.append(iter(c.children))
+                    break
+            else:
+                stack.pop()
 
 
 def describe(uses: list[LibraryUse], version: str) -> list[str]:

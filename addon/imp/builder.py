@@ -15,6 +15,7 @@ are kept by the trees that use them). The pipeline's callers that import for the
 from __future__ import annotations
 
 import json
+from collections.abc import Set
 from dataclasses import dataclass, field
 
 import bpy
@@ -30,13 +31,29 @@ from .plan import GROUP_INPUT, GROUP_OUTPUT, ImportPlan, NodePlan, SocketPlan, T
 from .sockets import SocketLayout, by_identifier, read_inputs, set_socket_value, socket_layout, write_inputs
 
 
-@dataclass
+@dataclass(slots=True)
 class BuiltNode:
     node: bpy.types.Node
     # Sockets by index into node.inputs / node.outputs: a socket proxy is made only for the links that need it.
     inputs: dict[str, list[int]] = field(default_factory=dict)  # MaterialX input -> Blender input sockets
     outputs: dict[str, int] = field(default_factory=dict)  # MaterialX output -> Blender output socket
     layout: SocketLayout | None = None
+
+
+_NONE: frozenset[str] = frozenset()  # a node no link reaches
+
+
+@dataclass(slots=True)
+class _NativeKind:
+    """What every node of a one-node recipe shares (TreeBuilder._native_kind)."""
+
+    layout: SocketLayout
+    inputs: dict[str, list[int]]  # as BuiltNode's; BuiltNodes only read them
+    outputs: dict[str, int]
+    writes: tuple[tuple[str, object], ...]  # the recipe's props a fresh node doesn't hold already, in order
+    # (input index, the recipe's fixed default, the MaterialX inputs whose value or link replaces it)
+    defaults: tuple[tuple[int, object, frozenset[str]], ...]
+    fresh: list[float] | None = None  # a fresh node's input values (read_inputs), once a node needs them
 
 
 @dataclass
@@ -63,13 +80,9 @@ class TreeBuilder:
         self._dropped: dict[str, dict[str, tuple[str, str]]] = {}
         # plan key -> how many levels of groups the group holds, itself included (recipe groups and placeholders: 1)
         self._levels: dict[str, int] = {}
-        self._checked: set[int] = set()  # ids of the recipes whose sockets were checked against this Blender's node
-        # (id(one-node recipe), id(layout), node type) -> a fresh node's input values (read_inputs)
-        self._fresh: dict[tuple[int, int, str], list[float]] = {}
+        self._natives: dict[int, _NativeKind] = {}  # id(one-node recipe) -> what its nodes share (_native_kind)
         self._gaps_checked: set[tuple] = set()  # (nodedef, id(recipe), output types) whose render gaps were said
         self._single: dict[int, bool] = {}  # id(recipe) -> recipe.is_single
-        # (id(one-node recipe), id(layout)) -> its BuiltNode input and output socket indices
-        self._native_sockets: dict[tuple[int, int], tuple[dict[str, list[int]], dict[str, int]]] = {}
         # (node type, node group, inputs, outputs) -> the node's socket layout, read once
         self._layouts: dict[tuple[str, int, int, int], SocketLayout] = {}
 
@@ -193,7 +206,7 @@ class TreeBuilder:
         for link in tp.links:
             linked.setdefault(link.to_node, set()).add(link.to_port)
         for np_ in tp.nodes:
-            built[np_.name] = self._make_node(tree, np_, frozenset(linked.get(np_.name, ())))
+            built[np_.name] = self._make_node(tree, np_, linked.get(np_.name, _NONE))
         self.result.node_count += len(tp.nodes)
         unlinked: list[str] = []
         new_link = tree.links.new
@@ -219,7 +232,7 @@ class TreeBuilder:
         layout_tree(tree, tp, built)
 
     # -- nodes ------------------------------------------------------------------------------------------------
-    def _make_node(self, tree, np_: NodePlan, linked: frozenset[str] = frozenset()) -> BuiltNode:
+    def _make_node(self, tree, np_: NodePlan, linked: Set[str] = frozenset()) -> BuiltNode:
         # input index -> (MaterialX type, or None for a socket value, value): written at once, after the props
         pending: dict[int, tuple[str | None, object]] = {}
         single = np_.recipe is not None and self._is_single(np_.recipe)
@@ -227,7 +240,7 @@ class TreeBuilder:
             node, inputs, outputs, layout = osl_fallback.script_node(tree, np_, self.ctx)
             built = BuiltNode(node, inputs=inputs, outputs=outputs, layout=layout)
         elif single:
-            built = self._native(tree, np_.recipe, set(np_.values) | linked, pending)
+            built = self._native(tree, np_.recipe, np_.values, linked, pending)
         elif np_.recipe is not None:
             group, in_ids, out_ids = self._recipe_group(np_)
             built = self._group_node(tree, group, in_ids, out_ids)
@@ -249,16 +262,16 @@ class TreeBuilder:
         current = None
         if pending and single and built.layout.bulk:
             # Every fresh node of a recipe holds the same values here (its type's defaults): read them once.
-            fresh = (id(np_.recipe), id(built.layout), node.bl_idname)
-            current = self._fresh.get(fresh)
+            kind = self._natives[id(np_.recipe)]
+            current = kind.fresh
             if current is None:
-                current = self._fresh[fresh] = read_inputs(node, built.layout)
+                current = kind.fresh = read_inputs(node, built.layout)
         write_inputs(node, built.layout, pending, current)
         if np_.recipe is not None and np_.recipe.hook:
             hooks.run(np_.recipe.hook, node, np_, self.ctx)
         return built
 
-    def _say_dropped(self, np_: NodePlan, linked: frozenset[str]) -> None:
+    def _say_dropped(self, np_: NodePlan, linked: Set[str]) -> None:
         """Warn, once per nodedef and input, where an instance sets an input whose socket this Blender lacks."""
         nodedef = np_.props.get("mtlx_nodedef", np_.category)
         for name, (bl_idname, ident) in self._dropped.get(nodedef, {}).items():
@@ -273,40 +286,49 @@ class TreeBuilder:
         """Say once per nodedef what this Blender renders wrong for a recipe it has no better one for
         (compat.render_gap: 4.5 reads boolean attributes as 0); the node is built as everywhere else."""
         nodedef = np_.props.get("mtlx_nodedef", np_.category)
-        out_types = tuple(dict.fromkeys(np_.interface[1].values()))
-        checked = (nodedef, id(np_.recipe), out_types)
+        checked = (nodedef, id(np_.recipe), *np_.interface[1].values())
         if checked in self._gaps_checked:  # the same answer for every node of a nodedef
             return
         self._gaps_checked.add(checked)
         for spec in np_.recipe.nodes:
-            for mtype in out_types:
+            for mtype in dict.fromkeys(checked[2:]):
                 reason = compat.render_gap(spec.bl_idname, mtype)
                 if reason is not None and (nodedef, reason) not in self._missing:
                     self._missing.add((nodedef, reason))
                     self.ctx.warn(f"{np_.name} ({nodedef}): {reason}")
 
-    def _native(self, tree, recipe: Recipe, overridden: set[str], pending: dict[int, tuple]) -> BuiltNode:
-        """A one-node recipe. Its fixed defaults go into ``pending`` only where no value or link replaces them."""
+    def _native(self, tree, recipe: Recipe, values: dict[str, tuple], linked: Set[str],
+                pending: dict[int, tuple]) -> BuiltNode:
+        """A one-node recipe. Its fixed defaults go into ``pending`` only where no value (``values``, by MaterialX
+        input) or link (``linked``) replaces them."""
         spec = recipe.nodes[0]
         node = tree.nodes.new(spec.bl_idname)
-        _set_props(node, spec.props)
+        kind = self._natives.get(id(recipe))
+        if kind is None:  # the first node of a recipe: what every later one repeats is worked out on it
+            kind = self._natives[id(recipe)] = self._native_kind(node, recipe)
+        else:
+            for prop, value in kind.writes:
+                setattr(node, prop, value)
+        for index, value, replaced_by in kind.defaults:
+            if replaced_by.isdisjoint(values) and replaced_by.isdisjoint(linked):
+                pending[index] = (None, value)
+        return BuiltNode(node, inputs=kind.inputs, outputs=kind.outputs, layout=kind.layout)
+
+    def _native_kind(self, node: bpy.types.Node, recipe: Recipe) -> _NativeKind:
+        """What every node of a one-node recipe shares, read from its first, fresh node (after its props are
+        written): a fresh node of one type holds the same values, so the writes a recipe's props need, the socket
+        layout and what this Blender's node lacks are the same for all of them (each RNA read and write is a bpy
+        call, and writes update the whole tree)."""
+        spec = recipe.nodes[0]
+        writes = tuple((prop, value) for prop, value in spec.props.items() if _set_prop(node, prop, value))
         layout = self._layout(node)
-        ins = layout.inputs
-        if id(recipe) not in self._checked:  # what this Blender's node lacks is the same for every node of a recipe
-            self._checked.add(id(recipe))
-            self._present(node, ins, [i for refs in recipe.inputs.values() for _, i in refs] + list(spec.defaults))
-        if spec.defaults:
-            skip = {ref[1] for name, refs in recipe.inputs.items() if name in overridden for ref in refs}
-            for ident, value in spec.defaults.items():
-                if ident not in skip and ident in ins:
-                    pending[ins[ident]] = (None, value)
-        sockets = self._native_sockets.get((id(recipe), id(layout)))
-        if sockets is None:  # the same for every node of a recipe; BuiltNodes only read them
-            outs = layout.outputs
-            sockets = self._native_sockets[(id(recipe), id(layout))] = (
-                {n: [ins[r[1]] for r in refs if r[1] in ins] for n, refs in recipe.inputs.items()},
-                {n: outs[ref[1]] for n, ref in recipe.outputs.items()})
-        return BuiltNode(node, inputs=sockets[0], outputs=sockets[1], layout=layout)
+        ins, outs = layout.inputs, layout.outputs
+        self._present(node, ins, [i for refs in recipe.inputs.values() for _, i in refs] + list(spec.defaults))
+        defaults = tuple((ins[ident], value, frozenset(n for n, refs in recipe.inputs.items()
+                                                        if any(r[1] == ident for r in refs)))
+                         for ident, value in spec.defaults.items() if ident in ins)
+        return _NativeKind(layout, {n: [ins[r[1]] for r in refs if r[1] in ins] for n, refs in recipe.inputs.items()},
+                           {n: outs[ref[1]] for n, ref in recipe.outputs.items()}, writes, defaults)
 
     def _present(self, node: bpy.types.Node, sockets: dict[str, object], wanted: list[str],
                  group: tuple[str, Recipe, str] | None = None) -> dict[str, object]:
@@ -393,10 +415,17 @@ class TreeBuilder:
 
 
 def _set_props(node, props) -> None:
-    # Each RNA write updates the whole tree (shared FACTS); a read is cheap, so skip writes that change nothing.
     for prop, value in props.items():
-        if getattr(node, prop) != value:
-            setattr(node, prop, value)
+        _set_prop(node, prop, value)
+
+
+def _set_prop(node, prop: str, value) -> bool:
+    """Write a node property unless it holds the value already (each RNA write updates the whole tree, shared
+    FACTS; a read is cheap); whether it wrote."""
+    if getattr(node, prop) == value:
+        return False
+    setattr(node, prop, value)
+    return True
 
 
 def _json(value: dict) -> str:

@@ -84,6 +84,7 @@ class Planner(DocumentScope, StringValues):
         self._matched: dict[int, NodeDef | None] = {}  # id(node) -> its nodedef (_match)
         self._default_outputs: dict[int, str] = {}  # id(node) -> the output a link without output= reads
         self._graph_keys: dict[int, str] = {}
+        self._port_records: dict[tuple, str] = {}  # element_props' memo
         self.converter = ValueConverter(self.library, doc)
         self._lights = has_lights(doc)  # most documents have none: their outputs need no light check
 
@@ -209,7 +210,7 @@ class Planner(DocumentScope, StringValues):
             if rough is not None:
                 nodedef, undeclared = rough
                 ignored = {i.name for i in undeclared}
-        props = element_props(el, self._path(el))
+        props = element_props(el, self._path(el), ports=self._port_records)
         if nodedef is not None:
             props["mtlx_nodedef"] = nodedef.name
         node = NodePlan(el.name, "placeholder", el.category, props=props)

@@ -95,19 +95,28 @@ def _pairs(attrs: dict[str, str]) -> str:
         return json.dumps(list(attrs.items()))
 
 
-def element_props(el: Element, name_path: str | None = None,
-                  as_read: Callable[[Element], bool] | None = None) -> dict[str, Any]:
+def element_props(el: Element, name_path: str | None = None, as_read: Callable[[Element], bool] | None = None,
+                  ports: dict[tuple, str] | None = None) -> dict[str, Any]:
     """What export needs back and Blender can't hold: the element's attributes in order, and the layout of its
     children in order: ports with their attributes, markers for child nodes and graphs (Blender holds those),
     comments, and any other element (tokens, backdrops, unknown kinds) as its XML. ``name_path``: the element's,
     when the caller knows it already (it costs a walk to the document otherwise). ``as_read``: ports to keep as
     their XML too (export writes those back as they were: a string output no socket holds, strings.py).
+    ``ports``: a memo of port records by tag and attributes, for a caller writing many records (a document repeats
+    a few port spellings, the inputs of one kind of node, thousands of times).
 
     Both lists are stored as JSON text (``json.dumps`` of ``[[key, value], ...]`` and ``[[kind, data], ...]``)."""
     layout: list[str] = []
     for c in el.children:
         if isinstance(c, (Input, Output)) and not (as_read is not None and as_read(c)):
-            layout.append(f"[{_quote(c.tag)}, {_pairs(c.attrs)}]")
+            if ports is None:
+                layout.append(f"[{_quote(c.tag)}, {_pairs(c.attrs)}]")
+                continue
+            key = (c.tag, *c.attrs.items())
+            record = ports.get(key)
+            if record is None:
+                record = ports[key] = f"[{_quote(c.tag)}, {_pairs(c.attrs)}]"
+            layout.append(record)
         elif isinstance(c, Comment):
             layout.append(f'["comment", {_quote(c.text)}]')
         elif isinstance(c, (Node, NodeGraph)):
