@@ -84,7 +84,8 @@ ERROR, WARNING, INFO = Severity.ERROR, Severity.WARNING, Severity.INFO
 
 
 def validate_document(doc: Document, library: Library | None = None, *, strict: bool = True,
-                      read_version: str | None = None) -> list[Issue]:
+                      read_version: str | None = None, matches: dict[int, NodeDef | None] | None = None
+                      ) -> list[Issue]:
     """Every problem in ``doc`` (not in the files it includes), in document order.
 
     With a library, nodes are matched to nodedefs (document-local nodedefs count and win) and ``nodedef=``
@@ -93,15 +94,19 @@ def validate_document(doc: Document, library: Library | None = None, *, strict: 
 
     ``strict=False`` is recovery: a value that does not parse is a warning (the importer ignores it and the input
     keeps its default) instead of an error. ``read_version``: the version the document declared when it was read,
-    for a document upgraded since (its missing nodedefs are judged as the old document's were).
+    for a document upgraded since (its missing nodedefs are judged as the old document's were). ``matches``: filled
+    with the nodedef each node matched, by ``id(node)``, for a caller that plans the unchanged document next (the
+    import: matching is most of what the plan would repeat per node).
     """
     with paused_collection():
-        return _Validator(doc, library, strict, read_version).run()
+        return _Validator(doc, library, strict, read_version, matches).run()
 
 
 class _Validator(PortChecks):
-    def __init__(self, doc: Document, library: Library | None, strict: bool = True, read_version: str | None = None):
+    def __init__(self, doc: Document, library: Library | None, strict: bool = True, read_version: str | None = None,
+                 matches: dict[int, NodeDef | None] | None = None):
         self.doc = doc
+        self.matches = matches  # validate_document's: filled as nodes are matched
         self.file = doc.filename
         self.strict = strict
         self.read_version = doc.version if read_version is None else read_version
@@ -222,7 +227,10 @@ class _Validator(PortChecks):
             if explicit not in self.defs.nodedefs:
                 self._dangling_nodedef(node, explicit, index)
             return
-        if self.defs.match(node) is None:
+        nodedef = self.defs.match(node)
+        if self.matches is not None:
+            self.matches[id(node)] = nodedef
+        if nodedef is None:
             rough = rough_match(self.defs, node)
             if rough is not None:
                 nodedef, undeclared = rough

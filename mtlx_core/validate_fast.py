@@ -50,7 +50,12 @@ def fast_node(v: _Validator, node: Node) -> bool:
         return False
     if not v.has_library:
         return True
-    return "nodedef" not in attrs and v.defs.match(node) is not None
+    if "nodedef" in attrs:
+        return False
+    nodedef = v.defs.match(node)
+    if v.matches is not None:
+        v.matches[id(node)] = nodedef
+    return nodedef is not None
 
 
 def fast_node_input(v: _Validator, port: Input) -> bool:

@@ -74,8 +74,9 @@ def _import(ctx: ImportContext, path: str) -> tuple[ImportReport, object | None]
         report.errors.append(str(exc))
         return report, None
     progress(0.1, "validating")
+    matches: dict = {}  # the nodedef of each node, matched once for both validation and plan
     issues = list(doc.read_issues) + validate_document(doc, library, strict=options.strict,
-                                                       read_version=read_version)
+                                                       read_version=read_version, matches=matches)
     report.errors += [str(i) for i in issues if i.severity is Severity.ERROR]
     report.warnings += [str(i) for i in issues if i.severity is Severity.WARNING]
     if report.errors:
@@ -85,7 +86,7 @@ def _import(ctx: ImportContext, path: str) -> tuple[ImportReport, object | None]
     report.info += describe(uses, read_version)
     progress(0.2, "planning")
     plan = plan_document(doc, library, definition_preference(library, options),
-                         string_sockets=compat.has_string_sockets())
+                         string_sockets=compat.has_string_sockets(), matches=matches)
     report.info += apply_image_filtering(plan, options)  # the image recipe the options ask for
     osl_lines, report.osl_nodes = apply_approximate(plan, ctx, library)  # Script nodes, if the options ask
     report.info += osl_lines

@@ -59,7 +59,8 @@ class Planner(DocumentScope, StringValues):
     sockets (strings.py)."""
 
     def __init__(self, doc: Document, library: Library,
-                 prefer_definition: Callable[[NodeDef], bool] | None = None, string_sockets: bool = False):
+                 prefer_definition: Callable[[NodeDef], bool] | None = None, string_sockets: bool = False,
+                 matches: dict[int, NodeDef | None] | None = None):
         self.doc = doc
         self.string_sockets = string_sockets
         # A nodedef with an approximate recipe is planned as its nodegraph implementation where this says so
@@ -81,7 +82,8 @@ class Planner(DocumentScope, StringValues):
         self._paths: dict[int, str] = {}  # id(element) -> its name path (_path)
         self._depths: dict[int, int] = {}  # id(element) -> its depth (_depth)
         self._graph_records: dict[int, dict] = {}  # id(graph) -> its record, as _graph_props made it
-        self._matched: dict[int, NodeDef | None] = {}  # id(node) -> its nodedef (_match)
+        # id(node) -> its nodedef (_match), starting from the validation's (plan_document's ``matches``)
+        self._matched: dict[int, NodeDef | None] = dict(matches) if matches else {}
         self._default_outputs: dict[int, str] = {}  # id(node) -> the output a link without output= reads
         self._graph_keys: dict[int, str] = {}
         self._port_records: dict[tuple, str] = {}  # element_props' memo
@@ -497,7 +499,9 @@ class Planner(DocumentScope, StringValues):
 
 
 def plan_document(doc: Document, library: Library, prefer_definition: Callable[[NodeDef], bool] | None = None,
-                  string_sockets: bool = False) -> ImportPlan:
+                  string_sockets: bool = False, matches: dict[int, NodeDef | None] | None = None) -> ImportPlan:
     """The build plan of a document; ``string_sockets``: the running Blender has String interface sockets
-    (compat), so string and filename ports of groups become sockets (strings.py)."""
-    return Planner(doc, library, prefer_definition, string_sockets).plan()
+    (compat), so string and filename ports of groups become sockets (strings.py). ``matches``: the nodedefs
+    ``validate_document`` matched the same, unchanged document's nodes to, with the same library (by ``id(node)``;
+    the plan matches the rest itself)."""
+    return Planner(doc, library, prefer_definition, string_sockets, matches).plan()
