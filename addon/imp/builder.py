@@ -232,7 +232,7 @@ class TreeBuilder:
         layout_tree(tree, tp, built)
 
     # -- nodes ------------------------------------------------------------------------------------------------
-    def _make_node(self, tree, np_: NodePlan, linked: Set[str] = frozenset()) -> BuiltNode:
+    def _make_node(self, tree, np_: NodePlan, linked: Set[str] = _NONE) -> BuiltNode:
         # input index -> (MaterialX type, or None for a socket value, value): written at once, after the props
         pending: dict[int, tuple[str | None, object]] = {}
         single = np_.recipe is not None and self._is_single(np_.recipe)
