@@ -57,7 +57,10 @@ class ValueConverter:
     def apply(self, port: Input, value: Value, props: dict[str, Any], issues: list[Issue]) -> Value:
         """``convert`` for the planner: the value Blender gets; the record goes into ``props`` (a node's or a
         tree's custom properties, as JSON) and the warnings into ``issues``, once each."""
-        converted = self.convert(port, port.type, value)
+        type_name = port.type
+        if type_name not in COLOR_TYPES and not port.attrs.get("unit"):
+            return value  # what ``convert`` gives such a value, without its record (most values of a document)
+        converted = self.convert(port, type_name, value)
         for code, message in converted.warnings:
             issue = Issue(Severity.WARNING, message, port.source_file, port.line, port.name_path, code)
             if issue not in issues:  # an interface value is planned for its tree and for its group node

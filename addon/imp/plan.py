@@ -412,21 +412,22 @@ class Planner(DocumentScope, StringValues):
         except MtlxError as exc:
             self._issue(Severity.ERROR, exc.message, port)
             return
-        if is_property_only(port.type) and not is_matrix(port.type) and self._string_port(port, hop, node):
+        ptype = port.type
+        if is_property_only(ptype) and not is_matrix(ptype) and self._string_port(port, hop, node):
             return  # strings.py: recorded on the node, or kept in the graph's record
         if hop is None:
-            if node is not None and is_matrix(port.type):  # its rows (matrices.py)
+            if node is not None and is_matrix(ptype):  # its rows (matrices.py)
                 matrices.write_value(node, port)
                 return
             if node is not None and "value" in port.attrs:
                 value = self._value(port)
                 if value is not None:
                     value = self.converter.apply(port, value, node.props, self.issues)
-                if value is not None and port.type in ("color3", "color4") and min(value[:3]) < 0:
+                if value is not None and ptype in ("color3", "color4") and min(value[:3]) < 0:
                     self._negative_colour(tree, node, port, value)
                 elif value is not None:
-                    node.values[port.name] = (port.type, value)
-                fourth = channels.companion_value(value) if port.type in FOUR_CHANNEL_TYPES else None
+                    node.values[port.name] = (ptype, value)
+                fourth = channels.companion_value(value) if ptype in FOUR_CHANNEL_TYPES else None
                 if fourth is not None:
                     node.values[channels.companion(port.name)] = ("float", fourth)
             return
@@ -442,7 +443,7 @@ class Planner(DocumentScope, StringValues):
                 via = json.loads(node.props.get(VIA_OUTPUTS, "{}"))
                 via[port.name] = [port.attrs["output"], target.name, hop.output or self._default_output(target)]
                 node.props[VIA_OUTPUTS] = json.dumps(via)
-        if is_matrix(port.type) and matrices.fold(self, port, node):
+        if is_matrix(ptype) and matrices.fold(self, port, node):
             return  # a constant matrix: its value on the rows
         if isinstance(target, Node):
             link = LinkPlan(target.name, hop.output or self._default_output(target), to_node, to_port)
@@ -457,11 +458,11 @@ class Planner(DocumentScope, StringValues):
         if link is None:
             return
         tree.links.append(link)
-        if port.type in FOUR_CHANNEL_TYPES:  # the 4th channel travels beside it (dropped later where it can't)
+        if ptype in FOUR_CHANNEL_TYPES:  # the 4th channel travels beside it (dropped later where it can't)
             tree.links.append(LinkPlan(link.from_node, channels.companion(link.from_port), to_node,
                                        channels.companion(to_port)))
-        elif is_matrix(port.type):  # one link per row
-            tree.links.extend(matrices.row_links(link, port.type))
+        elif is_matrix(ptype):  # one link per row
+            tree.links.extend(matrices.row_links(link, ptype))
 
     def _negative_colour(self, tree: TreePlan, node: NodePlan, port: Port, value: tuple) -> None:
         """Blender colour sockets clamp a written value at 0, but a link carries any value: a colour with a
