@@ -47,11 +47,16 @@ def layout_tree(tree: Any, tp: TreePlan, built: dict[str, Any]) -> None:
     last = max((c for c in rows), default=0) + 1
     wanted[GROUP_INPUT] = (0.0, 0.0)
     wanted[GROUP_OUTPUT] = (last * COLUMN_WIDTH, 0.0)
-    # Proxies are recreated on every access; the pointer identifies a node.
-    by_node = {b.node.as_pointer(): name for name, b in built.items()}
     flat: list[float] = []
-    for node in tree.nodes:
-        x, y = wanted.get(by_node.get(node.as_pointer(), ""), (0.0, 0.0))
-        flat.extend((x, y))
+    if len(tree.nodes) == len(built):
+        # The tree holds what the build made and nothing else, in the order it made them (``built``'s, as bpy
+        # appends each new node): no node proxy needs reading.
+        for name in built:
+            flat.extend(wanted.get(name, (0.0, 0.0)))
+    else:
+        # Proxies are recreated on every access; the pointer identifies a node.
+        by_node = {b.node.as_pointer(): name for name, b in built.items()}
+        for node in tree.nodes:
+            flat.extend(wanted.get(by_node.get(node.as_pointer(), ""), (0.0, 0.0)))
     # One bulk write instead of one tree update per node (shared FACTS: 0.23 ms for 500 nodes).
     tree.nodes.foreach_set("location", flat)

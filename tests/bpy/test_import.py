@@ -182,3 +182,41 @@ def test_an_import_leaves_nothing_for_the_cycle_collector(imported):
     finally:
         if collecting:
             gc.enable()
+
+
+def test_nodes_are_placed_where_the_document_says_or_in_columns(tmp_path):
+    """xpos/ypos become locations (times LOCATION_SCALE, y down); nodes without them go in columns by depth, and
+    the group's input and output nodes sit at either end (layout.py writes them all in one foreach_set)."""
+    import bpy
+
+    bridge()
+    from mtlx_bridge.addon.imp.layout import COLUMN_WIDTH
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.addon.imp.plan_data import LOCATION_SCALE
+
+    path = tmp_path / "placed.mtlx"
+    path.write_text("""<?xml version="1.0"?>
+<materialx version="1.39">
+  <nodegraph name="g">
+    <input name="x" type="float" value="0.5" />
+    <multiply name="a" type="float" xpos="1.5" ypos="2"><input name="in1" type="float" interfacename="x" /></multiply>
+    <add name="b" type="float"><input name="in1" type="float" nodename="a" /></add>
+    <add name="c" type="float"><input name="in1" type="float" nodename="b" /></add>
+    <multiply name="d" type="float" xpos="-3" ypos="0.25"><input name="in1" type="float" nodename="c" /></multiply>
+    <output name="y" type="float" nodename="d" />
+  </nodegraph>
+</materialx>
+""")
+    reset_blender()
+    report, result = import_materialx(str(path))
+    assert result is not None, report.errors
+    nodes = bpy.data.node_groups["g"].nodes
+    assert tuple(nodes["a"].location) == pytest.approx((1.5 * LOCATION_SCALE, -2 * LOCATION_SCALE))
+    assert tuple(nodes["d"].location) == pytest.approx((-3 * LOCATION_SCALE, -0.25 * LOCATION_SCALE))
+    # Columns count from the graph's first nodes (a, in column 1, though placed itself): b in 2, c in 3.
+    assert tuple(nodes["b"].location) == pytest.approx((2 * COLUMN_WIDTH, 0.0))
+    assert tuple(nodes["c"].location) == pytest.approx((3 * COLUMN_WIDTH, 0.0))
+    group_input = next(n for n in nodes if n.bl_idname == "NodeGroupInput")
+    group_output = next(n for n in nodes if n.bl_idname == "NodeGroupOutput")
+    assert tuple(group_input.location) == pytest.approx((0.0, 0.0))
+    assert tuple(group_output.location) == pytest.approx((4 * COLUMN_WIDTH, 0.0))
