@@ -11,13 +11,14 @@ Blender does hold is replaced by its export. Anything else starts a new Material
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 import bpy
 
 from ...mtlx_core.errors import MtlxError
 from ...mtlx_core.library import load_library
-from ...mtlx_core.model import Document, Element, Node, NodeGraph, Output
+from ...mtlx_core.model import Document, Element, Node, NodeGraph, Output, paused_collection
 from ...mtlx_core.read import read_string
 from ...mtlx_core.write import write_file
 from ..context import SOURCE_KEY, ExportContext, ExportOptions, ExportReport
@@ -77,6 +78,19 @@ def export_materialx(path: str | Path, materials=(), node_groups=(), options: Ex
     ``source``: the name of an import's source record (see ``imported_from``) to start from; by default the
     record the datablocks share, if they share one.
     """
+    # Nearly all an export allocates ends as cyclic garbage (documents, and the elements it moves between them,
+    # refer to their parents). With the cycle collector paused meanwhile it all stays young, and one young pass at
+    # the end frees it, touching only what the export made (5,000 nodes: 60k objects in 15 ms). Collected as it
+    # went, it would be promoted and wait for a full pass over every object in Blender (50-75 ms).
+    try:
+        with paused_collection():
+            return _export(path, materials, node_groups, options, source)
+    finally:
+        gc.collect(0)
+
+
+def _export(path: str | Path, materials, node_groups, options: ExportOptions | None, source: str | None
+            ) -> ExportReport:
     options = options or ExportOptions()
     ctx = ExportContext(str(path), options, load_library(options.search_paths))
     report = ctx.report

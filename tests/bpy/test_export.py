@@ -208,3 +208,27 @@ def test_published_definition_instantiates_the_group(tmp_path):
     got = render_group_output(result.groups["G"], "out", size=4).pixel(1, 1)
     assert got[:3] == pytest.approx(expected[:3], abs=1e-4)
     assert isinstance(library, Library)
+
+
+def test_an_export_leaves_nothing_for_the_cycle_collector(tmp_path):
+    """An export's documents and elements are cyclic garbage when it ends: it frees them itself, in one young
+    pass, before they can wait for a full collector pass over every object in Blender."""
+    import gc
+
+    from mtlx_bridge.addon.exp.pipeline import export_materialx
+    from mtlx_bridge.addon.imp.pipeline import import_materialx
+
+    reset_blender()
+    report, result = import_materialx(str(ROOT / "samples" / "nested_three_level.mtlx"))  # a source record too
+    assert result is not None, report.errors
+    groups = [g for k, g in result.groups.items() if "/" not in k]
+    export_materialx(tmp_path / "warm.mtlx", (), groups)  # lazily imported modules and caches are not the export's
+    gc.collect()
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        export_materialx(tmp_path / "out.mtlx", (), groups)
+        assert gc.collect() == 0
+    finally:
+        if collecting:
+            gc.enable()
