@@ -216,6 +216,13 @@ class _Validator(PortChecks):
             self._report(el, ERROR, "duplicate-name",
                          f"duplicate name '{name}': <{first.tag}>{where} has the same name in the same scope", index)
 
+    def match(self, node: Node) -> NodeDef | None:
+        """The node's nodedef, recorded in ``matches`` for the caller that asked for them."""
+        nodedef = self.defs.match(node)
+        if self.matches is not None:
+            self.matches[id(node)] = nodedef
+        return nodedef
+
     def _check_node(self, node: Node, index: int) -> None:
         if not node.attrs.get("type"):
             self._report(node, ERROR, "missing-attribute", f"node '{node.name}' has no type", index)
@@ -227,9 +234,7 @@ class _Validator(PortChecks):
             if explicit not in self.defs.nodedefs:
                 self._dangling_nodedef(node, explicit, index)
             return
-        nodedef = self.defs.match(node)
-        if self.matches is not None:
-            self.matches[id(node)] = nodedef
+        nodedef = self.match(node)
         if nodedef is None:
             rough = rough_match(self.defs, node)
             if rough is not None:

@@ -50,12 +50,7 @@ def fast_node(v: _Validator, node: Node) -> bool:
         return False
     if not v.has_library:
         return True
-    if "nodedef" in attrs:
-        return False
-    nodedef = v.defs.match(node)
-    if v.matches is not None:
-        v.matches[id(node)] = nodedef
-    return nodedef is not None
+    return "nodedef" not in attrs and v.match(node) is not None
 
 
 def fast_node_input(v: _Validator, port: Input) -> bool:

@@ -36,6 +36,7 @@ class PortChecks:
     value_problems: dict[tuple[str, str], str | None]
     _functional: dict[int, bool]
     _report: Callable[..., None]
+    match: Callable[[Node], NodeDef | None]
     _add_edge: Callable[[Element, Element], None]
 
     # -- ports ------------------------------------------------------------------------------------------------
@@ -65,7 +66,7 @@ class PortChecks:
         if isinstance(owner, Node):
             if not self.has_library:
                 return None  # can't tell whether a nodedef would declare it
-            nodedef = self.defs.match(owner)
+            nodedef = self.match(owner)
             declared = None
             if nodedef is not None:
                 declared = (self.defs.nodedef_input(nodedef, port.name) if isinstance(port, Input)
@@ -184,7 +185,7 @@ class PortChecks:
             return None
         declared = target.output_port(step.output)
         if declared is None:
-            nodedef = self.defs.match(target)
+            nodedef = self.match(target)
             declared = self.defs.nodedef_output(nodedef, step.output) if nodedef is not None else None
         return declared.attrs.get("type") if declared is not None else None
 
