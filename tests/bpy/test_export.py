@@ -217,6 +217,7 @@ def test_an_export_leaves_nothing_for_the_cycle_collector(tmp_path):
 
     from mtlx_bridge.addon.exp.pipeline import export_materialx
     from mtlx_bridge.addon.imp.pipeline import import_materialx
+    from mtlx_bridge.mtlx_core.model import paused_collection
 
     reset_blender()
     report, result = import_materialx(str(ROOT / "samples" / "nested_three_level.mtlx"))  # a source record too
@@ -224,11 +225,6 @@ def test_an_export_leaves_nothing_for_the_cycle_collector(tmp_path):
     groups = [g for k, g in result.groups.items() if "/" not in k]
     export_materialx(tmp_path / "warm.mtlx", (), groups)  # lazily imported modules and caches are not the export's
     gc.collect()
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
+    with paused_collection():
         export_materialx(tmp_path / "out.mtlx", (), groups)
         assert gc.collect() == 0
-    finally:
-        if collecting:
-            gc.enable()

@@ -168,20 +168,16 @@ def test_an_import_leaves_nothing_for_the_cycle_collector(imported):
     import gc
 
     from mtlx_bridge.addon.imp.pipeline import import_materialx  # (the fixture loaded the package)
+    from mtlx_bridge.mtlx_core.model import paused_collection
 
     imported("nested_material.mtlx")  # once first: lazily imported modules and caches are not the import's
     reset_blender()
     gc.collect()
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
+    with paused_collection():
         report, result = import_materialx(str(SAMPLES / "nested_three_level.mtlx"))
         assert result is not None, report.errors
         del report, result
         assert gc.collect() == 0
-    finally:
-        if collecting:
-            gc.enable()
 
 
 def test_nodes_are_placed_where_the_document_says_or_in_columns(tmp_path):

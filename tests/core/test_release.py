@@ -7,6 +7,7 @@ import gc
 
 import pytest
 
+from mtlx_core.model import paused_collection
 from mtlx_core.read import read_file
 
 PLAIN = '<?xml version="1.0"?>\n<materialx version="1.39">\n  <nodegraph name="g">\n' \
@@ -26,21 +27,15 @@ def _deep(levels: int) -> str:
 def test_a_released_document_leaves_no_cycle(tmp_path, text):
     (tmp_path / "inc.mtlx").write_text(PLAIN.replace('"g"', '"h"'))
     path = tmp_path / "doc.mtlx"
-    path.write_text(text.replace('<materialx version="1.39"', '<materialx version="1.39"', 1)
-                    .replace("</materialx>", '<xi:include href="inc.mtlx" xmlns:xi="http://www.w3.org/2001/XInclude" />'
-                             "</materialx>") if text is GENERAL else text)
+    include = '<xi:include href="inc.mtlx" xmlns:xi="http://www.w3.org/2001/XInclude" /></materialx>'
+    path.write_text(text.replace("</materialx>", include) if text is GENERAL else text)
     gc.collect()
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
+    with paused_collection():
         doc = read_file(str(path))
         assert doc.children
         doc.release()
         del doc
         assert gc.collect() == 0
-    finally:
-        if collecting:
-            gc.enable()
 
 
 def test_an_unreleased_document_is_a_cycle(tmp_path):
@@ -48,10 +43,7 @@ def test_an_unreleased_document_is_a_cycle(tmp_path):
     path = tmp_path / "doc.mtlx"
     path.write_text(PLAIN)
     gc.collect()
-    gc.disable()
-    try:
+    with paused_collection():
         doc = read_file(str(path))
         del doc
         assert gc.collect() > 0
-    finally:
-        gc.enable()
